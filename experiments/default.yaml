@@ -1,0 +1,22 @@
+# The default experiment: the paper's key/door world (7 x 7, random key and door every episode),
+# PPO on the 9-number symbolic observation, and the world models of two rooms.
+name: keydoor-default
+seed: 0
+env:
+  id: keydoor
+  size: 7
+  observation: symbolic
+  holdout_fraction: 0.2
+training:
+  algorithm: ppo
+  total_timesteps: 1500000
+  stop_at_success: 0.98
+  eval_episodes: 300
+world_model:
+  min_transitions: 2000
+  max_exploration_episodes: 200
+scenarios:
+  - id: key-left-door-middle
+    layout: {keys: [[1, 4]], door: [3, 2], agent: [1, 1, 0]}
+  - id: key-top-door-low
+    layout: {keys: [[2, 1]], door: [4, 4], agent: [1, 3, 3]}

@@ -1,0 +1,24 @@
+"""xar: a learning robot that explains its own decisions.
+
+Stages, each a subpackage: ``world_model`` (learned and ideal state-transition graphs),
+``user_model``, ``importance``, ``present``. :func:`run_experiment` runs them from a manifest.
+"""
+
+__version__ = "0.1.0"
+
+from xar_pipeline.errors import LayoutError, ManifestError, QueryError, RunFolderError, XarError
+from xar_pipeline.types import EvaluationResult, Policy, State, Transition, WorldModel
+
+
+def run_experiment(manifest, out_dir, log=print):
+    """Run ``manifest`` into the run folder ``out_dir``; see :mod:`xar_pipeline.runner`."""
+    from xar_pipeline.runner import run_experiment as run  # torch loads only when a run starts
+
+    return run(manifest, out_dir, log)
+
+
+__all__ = [
+    "EvaluationResult", "LayoutError", "ManifestError", "Policy", "QueryError",
+    "RunFolderError", "State", "Transition", "WorldModel", "XarError", "__version__",
+    "run_experiment",
+]

@@ -1,0 +1,103 @@
+"""PPO from stable-baselines3, wrapped so that it satisfies the :class:`~xar_pipeline.types.Policy`
+protocol, trains in chunks with early stopping, and saves atomically."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from xar_pipeline._files import write_atomic
+from xar_pipeline.errors import RunFolderError
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """Training budget and PPO hyperparameters (SB3's names)."""
+
+    total_timesteps: int = field(default=1_500_000, metadata={"min": 1})
+    stop_at_success: float = field(default=0.98, metadata={"min": 0.0, "max": 1.0, "doc":
+        "stop early once the deterministic policy succeeds this often on training layouts"})
+    check_every: int = field(default=40_960, metadata={"min": 1})
+    check_episodes: int = field(default=100, metadata={"min": 1})
+    n_envs: int = field(default=8, metadata={"min": 1})
+    n_steps: int = field(default=128, metadata={"min": 2})
+    batch_size: int = field(default=256, metadata={"min": 2})
+    n_epochs: int = field(default=4, metadata={"min": 1})
+    learning_rate: float = field(default=1e-3, metadata={"min": 0.0})
+    gamma: float = field(default=0.99, metadata={"min": 0.0, "max": 1.0})
+    gae_lambda: float = field(default=0.95, metadata={"min": 0.0, "max": 1.0})
+    clip_range: float = field(default=0.2, metadata={"min": 0.0})
+    ent_coef: float = field(default=0.01, metadata={"min": 0.0})
+    net_arch: tuple[int, ...] = (64, 64)
+
+
+class PPOAgent:
+    """A trained (or training) SB3 PPO model seen through the ``Policy`` protocol."""
+
+    def __init__(self, model: PPO):
+        self.model = model
+        self.n_actions = int(model.action_space.n)
+
+    @classmethod
+    def create(cls, env: DummyVecEnv, config: PPOConfig, seed: int) -> "PPOAgent":
+        model = PPO(
+            "MlpPolicy", env, n_steps=config.n_steps, batch_size=config.batch_size,
+            n_epochs=config.n_epochs, learning_rate=config.learning_rate, gamma=config.gamma,
+            gae_lambda=config.gae_lambda, clip_range=config.clip_range,
+            ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)},
+            seed=seed, device="cpu", verbose=0)
+        return cls(model)
+
+    def action_probs(self, observations: np.ndarray) -> np.ndarray:
+        """Probabilities of every action for a batch of observations, shape ``(n, n_actions)``."""
+        obs = np.asarray(observations)
+        obs_tensor, _ = self.model.policy.obs_to_tensor(obs)
+        with torch.no_grad():
+            probs = self.model.policy.get_distribution(obs_tensor).distribution.probs
+        return probs.cpu().numpy().reshape(-1, self.n_actions)
+
+    def learn(self, timesteps: int, on_step: Callable[[int], None] | None = None) -> None:
+        """Train for ``timesteps`` more steps; ``on_step(n)`` is told of every ``n`` steps done."""
+        callback = _StepReporter(on_step) if on_step else None
+        self.model.learn(timesteps, reset_num_timesteps=False, callback=callback)
+
+    @property
+    def timesteps(self) -> int:
+        return int(self.model.num_timesteps)
+
+    def save(self, path: str | Path) -> Path:
+        """Save the model as SB3's ``.zip``, atomically."""
+        return write_atomic(path, lambda tmp: self.model.save(tmp))
+
+    @classmethod
+    def load(cls, path: str | Path) -> "PPOAgent":
+        try:
+            return cls(PPO.load(path, device="cpu"))
+        except (OSError, ValueError, KeyError, RuntimeError) as exc:
+            raise RunFolderError(f"{path}: cannot load the saved policy ({exc}); delete it and "
+                                 "the training marker beside it to train again") from None
+
+
+def make_vec_env(make_env: Callable[[int], gym.Env], n_envs: int, seed: int) -> DummyVecEnv:
+    """``n_envs`` copies in one process: the key/door step is far cheaper than a process hop."""
+    vec = DummyVecEnv([lambda i=i: make_env(i) for i in range(n_envs)])
+    vec.seed(seed)
+    return vec
+
+
+class _StepReporter(BaseCallback):
+    def __init__(self, on_step: Callable[[int], None]):
+        super().__init__()
+        self._on_step_done = on_step
+
+    def _on_step(self) -> bool:
+        self._on_step_done(self.training_env.num_envs)
+        return True

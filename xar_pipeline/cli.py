@@ -1,0 +1,77 @@
+"""The ``xar`` command: ``xar run MANIFEST --out DIR``, ``xar validate MANIFEST``,
+``xar compare A.graphml B.graphml``.
+
+This is the only module that touches process-wide settings (torch threads, RNG seeding is left
+to SB3's own ``seed=``). User errors print one line and exit with status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from xar_pipeline.errors import XarError
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="xar", description="Explainable autonomous robots.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="run an experiment manifest into a run folder")
+    run.add_argument("manifest")
+    run.add_argument("--out", required=True, help="the run folder to write (reused if present)")
+    validate = commands.add_parser("validate", help="check a manifest without running it")
+    validate.add_argument("manifest")
+    compare = commands.add_parser("compare", help="list where two world models differ")
+    compare.add_argument("first")
+    compare.add_argument("second")
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except XarError as exc:
+        print(f"xar: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("xar: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+
+
+def _run(args) -> int:
+    import torch
+
+    from xar_pipeline.manifest import load_manifest
+    from xar_pipeline.runner import run_experiment
+
+    manifest = load_manifest(args.manifest)
+    # One thread: with networks this small, a second thread costs more than it gives.
+    torch.set_num_threads(1)
+    result = run_experiment(manifest, args.out, log=lambda m: print(m, file=sys.stderr))
+    policy = result.results["policy"]
+    print(f"success rate on {policy['n_layouts']} held-out layouts: "
+          f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f})")
+    print(f"wrote {result.out_dir / 'results.json'}")
+    return 0
+
+
+def _validate(args) -> int:
+    from xar_pipeline.manifest import load_manifest
+
+    manifest = load_manifest(args.manifest)
+    print(f"{args.manifest}: valid ({len(manifest.scenarios)} scenarios)")
+    return 0
+
+
+def _compare(args) -> int:
+    from xar_pipeline.world_model import compare_world_models, load_world_model
+
+    differences = compare_world_models(load_world_model(args.first), load_world_model(args.second))
+    for difference in differences:
+        print(json.dumps(difference.to_dict()))
+    print(f"{len(differences)} transitions differ", file=sys.stderr)
+    return 0
+
+
+COMMANDS = {"run": _run, "validate": _validate, "compare": _compare}
+
+if __name__ == "__main__":
+    sys.exit(main())

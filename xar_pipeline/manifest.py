@@ -1,0 +1,192 @@
+"""Experiment manifests: YAML files read into frozen dataclasses, strictly.
+
+Every section is a dataclass below; its fields are the allowed keys, their types and defaults,
+and ``metadata`` gives bounds (``min``, ``max``) and ``choices``. Unknown keys, wrong types,
+values out of bounds and impossible layouts raise :class:`ManifestError` naming the field
+(``env.size``, ``scenarios[1].layout.door``), the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Union
+
+import yaml
+
+from xar_pipeline.agents.ppo import PPOConfig
+from xar_pipeline.envs.keydoor import OBSERVATION_MODES, KeyDoorLayout
+from xar_pipeline.errors import ManifestError
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    id: str = field(default="keydoor", metadata={"choices": ("keydoor",)})
+    size: int = field(default=7, metadata={"min": 5, "max": 32})
+    observation: str = field(default="symbolic", metadata={"choices": OBSERVATION_MODES})
+    n_keys: int = field(default=1, metadata={"min": 1, "max": 3})
+    max_steps: int | None = field(default=None, metadata={"min": 1})
+    holdout_fraction: float = field(default=0.2, metadata={"min": 0.01, "max": 0.9})
+
+
+@dataclass(frozen=True)
+class TrainingConfig(PPOConfig):
+    algorithm: str = field(default="ppo", metadata={"choices": ("ppo",)})
+    eval_episodes: int = field(default=300, metadata={"min": 1})
+
+
+@dataclass(frozen=True)
+class WorldModelConfig:
+    min_transitions: int = field(default=2000, metadata={"min": 0})
+    max_exploration_episodes: int = field(default=200, metadata={"min": 0})
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    keys: tuple[tuple[int, int], ...]
+    door: tuple[int, int]
+    agent: tuple[int, int, int] | None = None
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    id: str
+    layout: LayoutConfig
+
+
+@dataclass(frozen=True)
+class Manifest:
+    name: str
+    seed: int = field(default=0, metadata={"min": 0})
+    env: EnvConfig = EnvConfig()
+    training: TrainingConfig = TrainingConfig()
+    world_model: WorldModelConfig = WorldModelConfig()
+    scenarios: tuple[ScenarioConfig, ...] = ()
+
+    def layout(self, scenario: ScenarioConfig) -> KeyDoorLayout:
+        return KeyDoorLayout(self.env.size, scenario.layout.keys, scenario.layout.door,
+                             scenario.layout.agent)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved manifest (defaults filled in), as plain JSON-ready data."""
+        return _plain(dataclasses.asdict(self))
+
+
+def load_manifest(path: str | Path) -> Manifest:
+    """Read and validate a manifest file. Raises :class:`ManifestError` on any problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise ManifestError(f"{path}: no such manifest file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ManifestError(f"{path}: not valid YAML: {exc}") from None
+    return parse_manifest(data, source=str(path))
+
+
+def parse_manifest(data: Any, source: str = "manifest") -> Manifest:
+    """Validate already-parsed manifest data (a mapping)."""
+    manifest = _convert(data, Manifest, "", source)
+    ids = [s.id for s in manifest.scenarios]
+    for i, scenario in enumerate(manifest.scenarios):
+        if ids.index(scenario.id) != i:
+            raise ManifestError(f"{source}: scenarios[{i}].id: got {scenario.id!r}, which "
+                                f"scenarios[{ids.index(scenario.id)}] already uses; ids must "
+                                "be unique")
+        for fld, message in manifest.layout(scenario).problems():
+            where = "env.size" if fld == "size" else f"scenarios[{i}].layout.{fld}"
+            raise ManifestError(f"{source}: {where}: {message}")
+    return manifest
+
+
+# -- the converter: one function for every section ---------------------------------------------
+
+def _convert(value: Any, hint: Any, where: str, source: str) -> Any:
+    def fail(expected: str) -> typing.NoReturn:
+        raise ManifestError(f"{source}: {where or 'top level'}: got {value!r}"
+                            f" ({type(value).__name__}); expected {expected}")
+
+    origin = typing.get_origin(hint)
+    if origin in (Union, types.UnionType):
+        options = [h for h in typing.get_args(hint) if h is not type(None)]
+        return None if value is None else _convert(value, options[0], where, source)
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, dict):
+            fail(f"a mapping with keys {', '.join(f.name for f in dataclasses.fields(hint))}")
+        return _convert_section(value, hint, where, source)
+    if origin is tuple:
+        args = typing.get_args(hint)
+        if not isinstance(value, (list, tuple)):
+            fail("a list")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{where}[{i}]", source)
+                         for i, v in enumerate(value))
+        if len(value) != len(args):
+            fail(f"a list of {len(args)} numbers")
+        return tuple(_convert(v, a, f"{where}[{i}]", source)
+                     for i, (v, a) in enumerate(zip(value, args)))
+    if hint is bool:
+        if not isinstance(value, bool):
+            fail("true or false")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail("an integer")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail("a number")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            fail("a string")
+        return value
+    raise TypeError(f"manifest field type {hint!r} is not supported")  # a bug here, not input
+
+
+def _convert_section(data: dict, cls: type, where: str, source: str) -> Any:
+    prefix = f"{where}." if where else ""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), fields, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ManifestError(f"{source}: {prefix}{key}: unknown key{hint}; allowed: "
+                                f"{', '.join(fields)}")
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for name, f in fields.items():
+        path = f"{prefix}{name}"
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ManifestError(f"{source}: {path}: missing; this key is required")
+            continue
+        value = _convert(data[name], hints[name], path, source)
+        _check_bounds(value, f.metadata, path, source)
+        values[name] = value
+    return cls(**values)
+
+
+def _check_bounds(value: Any, meta: typing.Mapping, where: str, source: str) -> None:
+    if value is None:
+        return
+    if "choices" in meta and value not in meta["choices"]:
+        raise ManifestError(f"{source}: {where}: got {value!r}; allowed: "
+                            f"{', '.join(map(repr, meta['choices']))}")
+    low, high = meta.get("min"), meta.get("max")
+    if (low is not None and value < low) or (high is not None and value > high):
+        bounds = (f"from {low} to {high}" if low is not None and high is not None
+                  else f"at least {low}" if low is not None else f"at most {high}")
+        raise ManifestError(f"{source}: {where}: got {value!r}; allowed: {bounds}")
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value

@@ -1,0 +1,234 @@
+"""``run_experiment(manifest, out_dir)``: the stages in order, top to bottom.
+
+1. split the room's layouts into training and held-out ones;
+2. train PPO on the training layouts, recording every transition it experiences
+   (skipped when the run folder already holds a finished training of the same settings);
+3. evaluate the policy on the held-out layouts;
+4. for every scenario layout, build the learned world model (training experience, topped up
+   by exploration) and the ideal one (breadth-first search), save both, and compare them;
+5. write ``results.json``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import sys
+import time
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from xar_pipeline import __version__
+from xar_pipeline._files import write_json
+from xar_pipeline.agents import PPOAgent, evaluate_policy, make_vec_env
+from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout, all_layouts, state_label
+from xar_pipeline.envs.keydoor import KeyDoorDynamics
+from xar_pipeline.errors import RunFolderError
+from xar_pipeline.manifest import Manifest
+from xar_pipeline.world_model import (
+    ExperienceRecorder,
+    build_world_model,
+    compare_world_models,
+    enumerate_world_model,
+    explore,
+    load_experience,
+    merge_experience,
+    save_experience,
+    save_world_model,
+)
+
+POLICY_FILE = "policy.zip"
+EXPERIENCE_FILE = "experience.npz"
+TRAINING_MARKER = "training.json"  # written last: its presence means training finished
+PACKAGES = ("torch", "stable-baselines3", "gymnasium", "minigrid", "networkx", "numpy")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    out_dir: Path
+    results: dict[str, Any]
+
+
+def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunResult:
+    """Run every stage of ``manifest`` and write the run folder ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    train_seed, check_seed, eval_seed, explore_seed = (
+        int(s.generate_state(1)[0]) for s in np.random.SeedSequence(manifest.seed).spawn(4))
+    timings: dict[str, float] = {}
+
+    # 1. Layouts: scenario rooms are always trained on (their learned world models come from
+    #    that experience); a fixed share of the others is held out for evaluation.
+    scenario_layouts = {s.id: manifest.layout(s) for s in manifest.scenarios}
+    scenario_rooms = {room_of(l).layout_id: room_of(l) for l in scenario_layouts.values()}
+    train_layouts, held_out = split_layouts(manifest, scenario_rooms, manifest.seed)
+
+    # 2. Training, or the finished training already in the run folder.
+    fingerprint = training_fingerprint(manifest, train_layouts)
+    reused = load_finished_training(out, fingerprint)
+    if reused is not None:
+        agent, experience, training_log = reused
+        log(f"reusing the finished training in {out / TRAINING_MARKER}")
+    else:
+        agent, experience, training_log = train(manifest, train_layouts, train_seed, check_seed)
+        agent.save(out / POLICY_FILE)
+        save_experience(experience, out / EXPERIENCE_FILE)
+        write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, **training_log})
+    timings["train"] = training_log["seconds"]
+
+    # 3. Evaluation on layouts never trained on.
+    started = time.perf_counter()
+    evaluation = evaluate_policy(agent, make_env(manifest, held_out), held_out,
+                                 manifest.training.eval_episodes, eval_seed)
+    timings["evaluate"] = time.perf_counter() - started
+
+    # 4. World models of each scenario room: learned and ideal, saved and compared.
+    started = time.perf_counter()
+    recorder = ExperienceRecorder(make_env(manifest, list(scenario_rooms.values())), experience)
+    world_models = {}
+    for room_id, room in sorted(scenario_rooms.items()):
+        episodes = explore(recorder, agent, room, manifest.world_model.min_transitions,
+                           manifest.world_model.max_exploration_episodes, explore_seed)
+        learned = build_world_model(experience.get(room_id, {}), state_label=state_label)
+        ideal = enumerate_world_model(KeyDoorDynamics(room), state_label=state_label)
+        differences = compare_world_models(learned, ideal)
+        paths = {kind: save_world_model(graph, out / "world_models" / f"{room_id}_{kind}.graphml")
+                 for kind, graph in (("learned", learned), ("ideal", ideal))}
+        world_models[room_id] = {
+            "learned": {"nodes": learned.number_of_nodes(), "edges": learned.number_of_edges(),
+                        "transitions": sum(experience.get(room_id, {}).values()),
+                        "exploration_episodes": episodes,
+                        "path": str(paths["learned"].relative_to(out))},
+            "ideal": {"nodes": ideal.number_of_nodes(), "edges": ideal.number_of_edges(),
+                      "path": str(paths["ideal"].relative_to(out))},
+            "edge_coverage": learned.number_of_edges() / ideal.number_of_edges(),
+            "n_differences": len(differences),
+        }
+    timings["world_models"] = time.perf_counter() - started
+
+    # 5. results.json, in the keys of the run-folder contract.
+    results = {
+        "xar_version": __version__,
+        "seed": manifest.seed,
+        "manifest": manifest.to_dict(),
+        "versions": versions(),
+        "timings": timings,
+        "policy": {
+            "success_rate": evaluation.success_rate,
+            "mean_return": evaluation.mean_return,
+            "n_episodes": evaluation.n_episodes,
+            "n_layouts": evaluation.n_layouts,
+            "deterministic": True,
+            "train_layouts": len(train_layouts),
+            "held_out_layouts": len(held_out),
+            "timesteps": training_log["timesteps"],
+            "checks": training_log["checks"],
+            "path": POLICY_FILE,
+        },
+        "world_models": world_models,
+        "scenarios": [{"id": sid, "layout_id": room_of(layout).layout_id,
+                       "layout": layout.to_dict()}
+                      for sid, layout in scenario_layouts.items()],
+    }
+    write_json(out / "results.json", results)
+    return RunResult(out, results)
+
+
+# -- the steps, in the order the runner calls them ---------------------------------------------
+
+def room_of(layout: KeyDoorLayout) -> KeyDoorLayout:
+    """The room of a layout: the same keys and door, any agent start."""
+    return KeyDoorLayout(layout.size, layout.keys, layout.door)
+
+
+def split_layouts(manifest: Manifest, forced_train: dict[str, KeyDoorLayout], seed: int
+                  ) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
+    """A seeded random split of every room of the env into training and held-out rooms."""
+    layouts = all_layouts(manifest.env.size, manifest.env.n_keys)
+    order = np.random.default_rng(seed).permutation(len(layouts))
+    n_held = max(1, round(manifest.env.holdout_fraction * len(layouts)))
+    held_out = [layouts[i] for i in sorted(order[:n_held]) if
+                layouts[i].layout_id not in forced_train]
+    held_ids = {l.layout_id for l in held_out}
+    train_layouts = [l for l in layouts if l.layout_id not in held_ids]
+    train_layouts += [l for lid, l in forced_train.items()
+                      if lid not in {t.layout_id for t in train_layouts}]
+    return train_layouts, held_out
+
+
+def make_env(manifest: Manifest, layouts: list[KeyDoorLayout]) -> KeyDoorEnv:
+    return KeyDoorEnv(size=manifest.env.size, layouts=layouts,
+                      observation=manifest.env.observation, max_steps=manifest.env.max_steps)
+
+
+def training_fingerprint(manifest: Manifest, train_layouts: list[KeyDoorLayout]) -> str:
+    """What a finished training depends on; a rerun with the same fingerprint reuses it."""
+    settings = {"env": manifest.to_dict()["env"], "training": manifest.to_dict()["training"],
+                "seed": manifest.seed, "layouts": [l.layout_id for l in train_layouts]}
+    return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
+
+
+def load_finished_training(out: Path, fingerprint: str):
+    marker = out / TRAINING_MARKER
+    if not marker.is_file():
+        return None
+    try:
+        log = json.loads(marker.read_text())
+        if log["fingerprint"] != fingerprint:
+            return None
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise RunFolderError(f"{marker}: not a training marker written by xar; delete it to "
+                             "train again") from None
+    for name in (POLICY_FILE, EXPERIENCE_FILE):
+        if not (out / name).is_file():
+            raise RunFolderError(f"{out / name}: missing although {marker} says training "
+                                 "finished; delete the marker to train again")
+    return PPOAgent.load(out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
+
+
+def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, check_seed: int):
+    """Train PPO on ``train_layouts`` until it succeeds often enough there, or the budget ends.
+
+    Returns the agent, the experience recorded in every env copy, and a log of the checks.
+    """
+    cfg = manifest.training
+    recorders: list[ExperienceRecorder] = []
+
+    def make_recorded_env(_: int) -> ExperienceRecorder:
+        recorders.append(ExperienceRecorder(make_env(manifest, train_layouts)))
+        return recorders[-1]
+
+    agent = PPOAgent.create(make_vec_env(make_recorded_env, cfg.n_envs, seed), cfg, seed)
+    check_env = make_env(manifest, train_layouts)
+    checks, started, seconds_checking = [], time.perf_counter(), 0.0
+    with tqdm(total=cfg.total_timesteps, desc="train PPO", unit="step", file=sys.stderr,
+              disable=None, mininterval=1.0) as bar:
+        while agent.timesteps < cfg.total_timesteps:
+            agent.learn(min(cfg.check_every, cfg.total_timesteps - agent.timesteps), bar.update)
+            check_started = time.perf_counter()
+            check = evaluate_policy(agent, check_env, train_layouts, cfg.check_episodes,
+                                    check_seed)
+            seconds_checking += time.perf_counter() - check_started
+            checks.append({"timesteps": agent.timesteps, "success_rate": check.success_rate})
+            bar.set_postfix(success=f"{check.success_rate:.2f}")
+            if check.success_rate >= cfg.stop_at_success:
+                break
+    log = {"timesteps": agent.timesteps, "checks": checks,
+           "seconds": time.perf_counter() - started, "seconds_checking": seconds_checking}
+    return agent, merge_experience(r.experience for r in recorders), log
+
+
+def versions() -> dict[str, str]:
+    found = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    return found

@@ -1,0 +1,54 @@
+"""Values that flow between the stages, and the protocols the stages rely on.
+
+Stages see each other only through these types.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import networkx as nx
+import numpy as np
+
+#: An abstract state: a small tuple of ints, hashable and JSON-friendly.
+State = tuple[int, ...]
+
+#: A world model: a ``networkx.MultiDiGraph`` whose nodes are states and whose edges are keyed
+#: by action name and carry ``count``, ``prob``, ``reward`` and ``terminated``.
+WorldModel = nx.MultiDiGraph
+
+
+@dataclass(frozen=True)
+class Transition:
+    """One step of experience: ``state --action--> next_state``."""
+
+    state: State
+    action: str
+    next_state: State
+    reward: float
+    terminated: bool
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """Anything that gives action probabilities for a batch of observations.
+
+    SB3's PPO and the tabular agents both satisfy it; every later stage needs only this.
+    """
+
+    n_actions: int
+
+    def action_probs(self, observations: np.ndarray) -> np.ndarray:
+        """Return an ``(n, n_actions)`` array of probabilities, one row per observation."""
+        ...
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """How a policy did on episodes it was not trained on."""
+
+    success_rate: float
+    mean_return: float
+    n_episodes: int
+    n_layouts: int
