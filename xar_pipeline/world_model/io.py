@@ -40,7 +40,11 @@ def load_world_model(path: str | Path) -> WorldModel:
         raise RunFolderError(f"{path}: no such world model file")
     try:
         graph = nx.read_graphml(path, force_multigraph=True)
-        return nx.relabel_nodes(graph, parse_state_id, copy=True)
+        graph = nx.relabel_nodes(graph, parse_state_id, copy=True)
     except (ParseError, nx.NetworkXError, ValueError, KeyError) as exc:
         raise RunFolderError(f"{path}: not a readable world model GraphML file ({exc}); "
                              "delete it and run again to rebuild it") from None
+    # networkx's reader adds these GraphML bookkeeping entries; they were not in the model.
+    graph.graph.pop("node_default", None)
+    graph.graph.pop("edge_default", None)
+    return graph

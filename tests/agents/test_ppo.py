@@ -1,0 +1,95 @@
+import numpy as np
+import pytest
+
+from xar_pipeline.agents import PPOAgent, PPOConfig, evaluate_policy, make_vec_env
+from xar_pipeline.envs.keydoor import KeyDoorEnv, symbolic_observation
+from xar_pipeline.errors import RunFolderError
+from xar_pipeline.types import Policy
+
+TINY = PPOConfig(n_envs=2, n_steps=128, batch_size=64, n_epochs=2)
+
+
+def trained(observation="symbolic", seed=0, steps=512):
+    vec = make_vec_env(lambda i: KeyDoorEnv(size=5, observation=observation), TINY.n_envs, seed)
+    agent = PPOAgent.create(vec, TINY, seed)
+    agent.learn(steps)
+    return agent, vec
+
+
+@pytest.fixture(scope="module")
+def agent():
+    return trained()[0]
+
+
+def observations(n=16, seed=0):
+    env = KeyDoorEnv(size=5)
+    rng = np.random.default_rng(seed)
+    obs = [env.reset(seed=int(rng.integers(1000)))[0] for _ in range(n)]
+    return np.stack(obs)
+
+
+def test_satisfies_the_policy_protocol(agent):
+    assert isinstance(agent, Policy) and agent.n_actions == 5
+    probs = agent.action_probs(observations())
+    assert probs.shape == (16, 5)
+    np.testing.assert_allclose(probs.sum(axis=1), 1.0, rtol=1e-5)
+    np.testing.assert_allclose(agent.action_probs(observations()[:1]), probs[:1], rtol=1e-6)
+
+
+def test_save_and_load_keep_the_policy(agent, tmp_path):
+    path = agent.save(tmp_path / "policy.zip")
+    loaded = PPOAgent.load(path)
+    np.testing.assert_allclose(loaded.action_probs(observations()),
+                               agent.action_probs(observations()), rtol=1e-6)
+
+
+def test_loading_garbage_is_a_clear_error(tmp_path):
+    bad = tmp_path / "policy.zip"
+    bad.write_bytes(b"no zip")
+    with pytest.raises(RunFolderError, match="cannot load the saved policy"):
+        PPOAgent.load(bad)
+
+
+def test_same_seed_trains_the_same_policy(agent):
+    again, _ = trained()
+    np.testing.assert_allclose(again.action_probs(observations()),
+                               agent.action_probs(observations()), rtol=1e-5)
+
+
+def test_egocentric_observations_train_too():
+    agent, _ = trained("egocentric", steps=256)
+    env = KeyDoorEnv(size=5, observation="egocentric")
+    obs, _ = env.reset(seed=0)
+    assert agent.action_probs(obs[None]).shape == (1, 5)
+
+
+class ScriptedPolicy:
+    """Plays a fixed action per observation: a policy whose success is known."""
+
+    n_actions = 5
+
+    def __init__(self, layout, states_and_actions):
+        self.table = {symbolic_observation(layout, s).tobytes(): a for s, a in states_and_actions}
+
+    def action_probs(self, observations):
+        probs = np.zeros((len(observations), 5))
+        for i, obs in enumerate(observations):
+            probs[i, self.table.get(np.asarray(obs, np.float32).tobytes(), 1)] = 1.0
+        return probs
+
+
+def test_evaluate_policy_known_answers(tiny_layout):
+    from tests.envs.test_keydoor import SOLUTION
+    from xar_pipeline.envs.keydoor import transition
+
+    state, path = (1, 2, 3, 0, 0), []
+    for action in SOLUTION:
+        path.append((state, int(action)))
+        state = transition(tiny_layout, state, action)[0]
+    env = KeyDoorEnv(size=5, layouts=[tiny_layout], max_steps=20)
+    solver = ScriptedPolicy(tiny_layout, path)
+    result = evaluate_policy(solver, env, [tiny_layout], n_episodes=4, seed=0)
+    assert result.success_rate == 1.0
+    assert result.mean_return == pytest.approx(1 - 0.9 * 7 / 20)
+    spinner = ScriptedPolicy(tiny_layout, [])  # always turns left
+    assert evaluate_policy(spinner, env, [tiny_layout], 4, 0).success_rate == 0.0

@@ -1,0 +1,109 @@
+"""The CLI end to end, in a subprocess, on a tiny budget (as a user runs it)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.tiny_manifest import write_tiny
+
+
+def xar(*args):
+    return subprocess.run([sys.executable, "-m", "xar_pipeline.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("run")
+    manifest = write_tiny(folder / "tiny.yaml")
+    done = xar("run", manifest, "--out", folder / "out")
+    assert done.returncode == 0, done.stderr
+    return manifest, folder / "out", done
+
+
+def test_run_writes_the_run_folder(tiny_run):
+    _, out, done = tiny_run
+    results = json.loads((out / "results.json").read_text())
+    for key in ("xar_version", "seed", "manifest", "timings", "policy", "world_models",
+                "scenarios"):
+        assert key in results
+    assert set(results["policy"]) >= {"success_rate", "mean_return", "n_episodes"}
+    assert set(results["timings"]) == {"train", "evaluate", "world_models"}
+    (room,) = results["world_models"]
+    wm = results["world_models"][room]
+    assert wm["ideal"]["nodes"] == 45 and wm["learned"]["nodes"] <= 45
+    assert wm["learned"]["transitions"] >= 600  # topped up by exploration where short
+    for kind in ("learned", "ideal"):
+        assert (out / wm[kind]["path"]).is_file()
+    assert (out / "policy.zip").is_file()
+    assert "held-out layouts" in done.stdout
+
+
+def test_rerun_reuses_the_finished_training(tiny_run):
+    manifest, out, _ = tiny_run
+    before = json.loads((out / "results.json").read_text())
+    policy_mtime = (out / "policy.zip").stat().st_mtime_ns
+    again = xar("run", manifest, "--out", out)
+    assert again.returncode == 0, again.stderr
+    assert "reusing the finished training" in again.stderr
+    assert (out / "policy.zip").stat().st_mtime_ns == policy_mtime
+    after = json.loads((out / "results.json").read_text())
+    assert {k: v for k, v in after.items() if k != "timings"} == {
+        k: v for k, v in before.items() if k != "timings"}
+
+
+def test_same_seed_gives_the_same_results(tiny_run, tmp_path):
+    manifest, out, _ = tiny_run
+    fresh = xar("run", manifest, "--out", tmp_path / "again")
+    assert fresh.returncode == 0, fresh.stderr
+    first = json.loads((out / "results.json").read_text())
+    second = json.loads((tmp_path / "again" / "results.json").read_text())
+    first.pop("timings"), second.pop("timings")
+    assert first == second
+
+
+def test_corrupt_run_folder_gets_a_clear_error(tiny_run, tmp_path):
+    manifest, out, _ = tiny_run
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    for name in ("training.json", "experience.npz"):
+        (broken / name).write_bytes((out / name).read_bytes())
+    (broken / "policy.zip").write_bytes(b"garbage")
+    done = xar("run", manifest, "--out", broken)
+    assert done.returncode == 2
+    assert "policy.zip: cannot load the saved policy" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_validate_accepts_a_good_manifest(tmp_path):
+    done = xar("validate", write_tiny(tmp_path / "m.yaml"))
+    assert done.returncode == 0 and "valid (1 scenarios)" in done.stdout
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"env": {"size": 5, "observaton": "symbolic"}}, "env.observaton: unknown key"),
+    ({"scenarios": [{"id": "a", "layout": {"keys": [[2, 1]], "door": [2, 2]}}]},
+     "scenarios[0].layout.keys[0]: got [2, 1]"),
+])
+def test_bad_manifest_gets_one_clear_line(tmp_path, overrides, message):
+    manifest = write_tiny(tmp_path / "m.yaml", **overrides)
+    for command in ("validate", "run"):
+        args = (command, manifest) if command == "validate" else (command, manifest, "--out",
+                                                                   tmp_path / "out")
+        done = xar(*args)
+        assert done.returncode == 2
+        assert message in done.stderr and "Traceback" not in done.stderr
+    assert not (tmp_path / "out" / "results.json").exists()
+
+
+def test_compare_lists_differences(tiny_run):
+    _, out, _ = tiny_run
+    results = json.loads((out / "results.json").read_text())
+    wm = next(iter(results["world_models"].values()))
+    done = xar("compare", out / wm["learned"]["path"], out / wm["ideal"]["path"])
+    assert done.returncode == 0
+    lines = done.stdout.splitlines()
+    assert len(lines) == wm["n_differences"]
+    assert f"{len(lines)} transitions differ" in done.stderr

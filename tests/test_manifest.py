@@ -1,0 +1,61 @@
+import pytest
+
+from xar_pipeline.errors import ManifestError
+from xar_pipeline.manifest import load_manifest, parse_manifest
+
+SCENARIO = {"id": "s", "layout": {"keys": [[1, 4]], "door": [3, 2]}}
+
+
+def manifest(**sections):
+    return {"name": "t", "scenarios": [SCENARIO], **sections}
+
+
+def test_defaults_fill_in_and_the_default_manifest_is_valid():
+    m = parse_manifest(manifest())
+    assert m.env.size == 7 and m.training.algorithm == "ppo" and m.seed == 0
+    assert m.scenarios[0].layout.keys == ((1, 4),)
+    assert load_manifest("experiments/default.yaml").name == "keydoor-default"
+
+
+@pytest.mark.parametrize("data, message", [
+    (manifest(env={"sise": 7}),
+     r"env\.sise: unknown key \(did you mean 'size'\?\); allowed: id, size"),
+    (manifest(traning={}), r"traning: unknown key \(did you mean 'training'\?\)"),
+    (manifest(env={"size": "seven"}), r"env\.size: got 'seven' \(str\); expected an integer"),
+    (manifest(env={"size": 7.5}), r"env\.size: got 7\.5 \(float\); expected an integer"),
+    (manifest(env={"size": 99}), r"env\.size: got 99; allowed: from 5 to 32"),
+    (manifest(env={"observation": "pixels"}),
+     r"env\.observation: got 'pixels'; allowed: 'symbolic', 'egocentric'"),
+    (manifest(training={"learning_rate": True}), r"training\.learning_rate: got True"),
+    (manifest(training="fast"), r"training: got 'fast' \(str\); expected a mapping"),
+    ({"scenarios": []}, r"name: missing; this key is required"),
+    ({"name": "t", "scenarios": [{"id": "s"}]}, r"scenarios\[0\]\.layout: missing"),
+    ({"name": "t", "scenarios": [{"id": "s", "layout": {"keys": [[1, 4]], "door": [3]}}]},
+     r"scenarios\[0\]\.layout\.door: got \[3\] \(list\); expected a list of 2 numbers"),
+    ({"name": "t", "scenarios": [SCENARIO, SCENARIO]}, r"scenarios\[1\]\.id: got 's'"),
+    ([1, 2], r"top level: got \[1, 2\] \(list\); expected a mapping"),
+])
+def test_bad_values_name_the_field_and_what_is_allowed(data, message):
+    with pytest.raises(ManifestError, match=message):
+        parse_manifest(data)
+
+
+@pytest.mark.parametrize("layout, message", [
+    ({"keys": [[3, 1]], "door": [3, 2]}, r"layout\.keys\[0\]: got \[3, 1\]; a key must be"),
+    ({"keys": [[1, 1]], "door": [0, 2]}, r"layout\.door: got \[0, 2\]; the door must be in the"),
+    ({"keys": [[1, 1]], "door": [3, 9]}, r"layout\.door: got \[3, 9\]"),
+    ({"keys": [[1, 1]], "door": [3, 2], "agent": [1, 1, 0]}, r"layout\.agent: .*on a key"),
+    ({"keys": [[-1, 1]], "door": [3, 2]}, r"layout\.keys\[0\]: got \[-1, 1\]"),
+])
+def test_impossible_layouts_are_manifest_errors(layout, message):
+    with pytest.raises(ManifestError, match=message):
+        parse_manifest({"name": "t", "scenarios": [{"id": "s", "layout": layout}]})
+
+
+def test_missing_file_and_bad_yaml(tmp_path):
+    with pytest.raises(ManifestError, match="no such manifest file"):
+        load_manifest(tmp_path / "absent.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: [unclosed\n")
+    with pytest.raises(ManifestError, match="not valid YAML"):
+        load_manifest(bad)
