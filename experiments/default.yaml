@@ -9,8 +9,10 @@ env:
   holdout_fraction: 0.2
 training:
   algorithm: ppo
-  total_timesteps: 1500000
+  total_timesteps: 800000
   stop_at_success: 0.98
+  net_arch: [128, 128]
+  learning_rate: 0.001
   eval_episodes: 300
 world_model:
   min_transitions: 2000

@@ -48,7 +48,8 @@ def _run(args) -> int:
     result = run_experiment(manifest, args.out, log=lambda m: print(m, file=sys.stderr))
     policy = result.results["policy"]
     print(f"success rate on {policy['n_layouts']} held-out layouts: "
-          f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f})")
+          f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
+          f"greedy: {policy['greedy']['success_rate']:.1%}")
     print(f"wrote {result.out_dir / 'results.json'}")
     return 0
 

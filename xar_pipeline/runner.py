@@ -3,7 +3,8 @@
 1. split the room's layouts into training and held-out ones;
 2. train PPO on the training layouts, recording every transition it experiences
    (skipped when the run folder already holds a finished training of the same settings);
-3. evaluate the policy on the held-out layouts;
+3. evaluate the policy on the held-out layouts (sampling its actions, as the agent acts,
+   and greedily);
 4. for every scenario layout, build the learned world model (training experience, topped up
    by exploration) and the ideal one (breadth-first search), save both, and compare them;
 5. write ``results.json``.
@@ -22,13 +23,19 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image
 from tqdm import tqdm
 
 from xar_pipeline import __version__
-from xar_pipeline._files import write_json
+from xar_pipeline._files import write_atomic, write_json
 from xar_pipeline.agents import PPOAgent, evaluate_policy, make_vec_env
-from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout, all_layouts, state_label
-from xar_pipeline.envs.keydoor import KeyDoorDynamics
+from xar_pipeline.envs.keydoor import (
+    KeyDoorDynamics,
+    KeyDoorEnv,
+    KeyDoorLayout,
+    all_layouts,
+    state_label,
+)
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.manifest import Manifest
 from xar_pipeline.world_model import (
@@ -82,10 +89,13 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
         write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, **training_log})
     timings["train"] = training_log["seconds"]
 
-    # 3. Evaluation on layouts never trained on.
+    # 3. Evaluation on layouts never trained on: the policy as the agent acts (sampling, the
+    #    paper's probabilistic policy, which every later stage uses) and its greedy version.
     started = time.perf_counter()
-    evaluation = evaluate_policy(agent, make_env(manifest, held_out), held_out,
-                                 manifest.training.eval_episodes, eval_seed)
+    evaluation, greedy = (
+        evaluate_policy(agent, lambda: make_env(manifest, held_out), held_out,
+                        manifest.training.eval_episodes, eval_seed, deterministic=deterministic)
+        for deterministic in (False, True))
     timings["evaluate"] = time.perf_counter() - started
 
     # 4. World models of each scenario room: learned and ideal, saved and compared.
@@ -112,6 +122,10 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
         }
     timings["world_models"] = time.perf_counter() - started
 
+    # The start of every scenario, rendered headless: what the room looks like.
+    start_images = {sid: render_start(manifest, layout, out / "panels" / f"{sid}_start.png")
+                    for sid, layout in scenario_layouts.items()}
+
     # 5. results.json, in the keys of the run-folder contract.
     results = {
         "xar_version": __version__,
@@ -124,7 +138,7 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
             "mean_return": evaluation.mean_return,
             "n_episodes": evaluation.n_episodes,
             "n_layouts": evaluation.n_layouts,
-            "deterministic": True,
+            "greedy": {"success_rate": greedy.success_rate, "mean_return": greedy.mean_return},
             "train_layouts": len(train_layouts),
             "held_out_layouts": len(held_out),
             "timesteps": training_log["timesteps"],
@@ -133,7 +147,8 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
         },
         "world_models": world_models,
         "scenarios": [{"id": sid, "layout_id": room_of(layout).layout_id,
-                       "layout": layout.to_dict()}
+                       "layout": layout.to_dict(),
+                       "start_image": str(start_images[sid].relative_to(out))}
                       for sid, layout in scenario_layouts.items()],
     }
     write_json(out / "results.json", results)
@@ -205,23 +220,37 @@ def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, che
         return recorders[-1]
 
     agent = PPOAgent.create(make_vec_env(make_recorded_env, cfg.n_envs, seed), cfg, seed)
-    check_env = make_env(manifest, train_layouts)
     checks, started, seconds_checking = [], time.perf_counter(), 0.0
+
+    def on_step(timesteps: int) -> bool:
+        """Advance the bar; every ``check_every`` steps, check and maybe stop."""
+        nonlocal seconds_checking
+        bar.update(timesteps - bar.n)
+        if timesteps < (len(checks) + 1) * cfg.check_every:
+            return True
+        check_started = time.perf_counter()
+        # Greedy: a sampling policy reaches the goal long before it goes there directly.
+        check = evaluate_policy(agent, lambda: make_env(manifest, train_layouts),
+                                train_layouts, cfg.check_episodes, check_seed)
+        seconds_checking += time.perf_counter() - check_started
+        checks.append({"timesteps": timesteps, "success_rate": check.success_rate})
+        bar.set_postfix(success=f"{check.success_rate:.2f}")
+        return check.success_rate < cfg.stop_at_success
+
     with tqdm(total=cfg.total_timesteps, desc="train PPO", unit="step", file=sys.stderr,
               disable=None, mininterval=1.0) as bar:
-        while agent.timesteps < cfg.total_timesteps:
-            agent.learn(min(cfg.check_every, cfg.total_timesteps - agent.timesteps), bar.update)
-            check_started = time.perf_counter()
-            check = evaluate_policy(agent, check_env, train_layouts, cfg.check_episodes,
-                                    check_seed)
-            seconds_checking += time.perf_counter() - check_started
-            checks.append({"timesteps": agent.timesteps, "success_rate": check.success_rate})
-            bar.set_postfix(success=f"{check.success_rate:.2f}")
-            if check.success_rate >= cfg.stop_at_success:
-                break
+        agent.learn(cfg.total_timesteps, on_step)
     log = {"timesteps": agent.timesteps, "checks": checks,
            "seconds": time.perf_counter() - started, "seconds_checking": seconds_checking}
     return agent, merge_experience(r.experience for r in recorders), log
+
+
+def render_start(manifest: Manifest, layout: KeyDoorLayout, path: Path) -> Path:
+    """A PNG of the scenario's first state, from MiniGrid's own renderer."""
+    env = KeyDoorEnv(size=manifest.env.size, layouts=[layout], render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = Image.fromarray(env.get_frame(highlight=False))
+    return write_atomic(path, lambda tmp: frame.save(tmp, format="PNG"))
 
 
 def versions() -> dict[str, str]:

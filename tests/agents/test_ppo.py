@@ -86,10 +86,22 @@ def test_evaluate_policy_known_answers(tiny_layout):
     for action in SOLUTION:
         path.append((state, int(action)))
         state = transition(tiny_layout, state, action)[0]
-    env = KeyDoorEnv(size=5, layouts=[tiny_layout], max_steps=20)
+    def env():
+        return KeyDoorEnv(size=5, layouts=[tiny_layout], max_steps=20)
+
     solver = ScriptedPolicy(tiny_layout, path)
     result = evaluate_policy(solver, env, [tiny_layout], n_episodes=4, seed=0)
     assert result.success_rate == 1.0
     assert result.mean_return == pytest.approx(1 - 0.9 * 7 / 20)
     spinner = ScriptedPolicy(tiny_layout, [])  # always turns left
     assert evaluate_policy(spinner, env, [tiny_layout], 4, 0).success_rate == 0.0
+
+
+def test_evaluation_does_not_depend_on_the_batch(agent):
+    def env():
+        return KeyDoorEnv(size=5)
+
+    layouts = env().layouts[:5]
+    results = {evaluate_policy(agent, env, layouts, 12, seed=1, deterministic=False, batch=b)
+               for b in (1, 5, 12)}
+    assert len(results) == 1

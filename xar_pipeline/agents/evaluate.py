@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -12,38 +12,63 @@ from xar_pipeline.types import EvaluationResult, Policy
 
 def choose_action(policy: Policy, observation: np.ndarray, rng: np.random.Generator | None) -> int:
     """The most probable action, or one drawn from the policy when ``rng`` is given."""
-    probs = policy.action_probs(observation[None])[0]
-    if rng is None:
-        return int(np.argmax(probs))
-    return int(rng.choice(len(probs), p=probs / probs.sum()))
+    draws = None if rng is None else rng.random(1)
+    return int(choose_actions(policy, observation[None], draws)[0])
+
+
+def choose_actions(policy: Policy, observations: np.ndarray,
+                   draws: np.ndarray | None) -> np.ndarray:
+    """Actions for a batch, with one policy call: the most probable ones when ``draws`` is
+    None, else sampled by inverting each row's distribution at its uniform draw."""
+    probs = policy.action_probs(observations)
+    if draws is None:
+        return probs.argmax(axis=1)
+    cumulative = np.cumsum(probs / probs.sum(axis=1, keepdims=True), axis=1)
+    return np.minimum((draws[:, None] > cumulative).sum(axis=1), probs.shape[1] - 1)
 
 
 def evaluate_policy(
     policy: Policy,
-    env: gym.Env,
+    make_env: Callable[[], gym.Env],
     layouts: Sequence,
     n_episodes: int,
     seed: int,
     deterministic: bool = True,
+    batch: int = 100,
 ) -> EvaluationResult:
     """Run ``n_episodes`` episodes spread evenly over ``layouts`` (the env draws the start).
 
     With ``deterministic`` the policy takes its most probable action, as SB3's
-    ``evaluate_policy`` does; otherwise it samples, as it did while learning.
+    ``evaluate_policy`` does; otherwise it samples, as it did while learning. Up to ``batch``
+    episodes run side by side so that the policy is called once per step for all of them;
+    each episode's layout and seed are fixed by its index, so the result does not depend on
+    ``batch``.
     """
-    rng = np.random.default_rng(seed)
-    action_rng = None if deterministic else rng
+    episode_seeds = np.random.default_rng(seed).integers(2**31, size=n_episodes)
+    # One generator per episode, so that sampled actions do not depend on the batching.
+    action_rngs = [np.random.default_rng(s) for s in episode_seeds]
+    envs = [make_env() for _ in range(min(batch, n_episodes))]
     successes, returns = 0, []
-    for episode in range(n_episodes):
-        layout = layouts[episode % len(layouts)]
-        obs, _ = env.reset(seed=int(rng.integers(2**31)), options={"layout": layout})
-        total, done = 0.0, False
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(choose_action(policy, obs, action_rng))
-            total += float(reward)
-            done = terminated or truncated
-        successes += bool(terminated)
-        returns.append(total)
+    for first in range(0, n_episodes, len(envs)):
+        episodes = range(first, min(first + len(envs), n_episodes))
+        obs = [env.reset(seed=int(episode_seeds[i]), options={"layout": layouts[i % len(layouts)]})
+               [0] for env, i in zip(envs, episodes)]
+        running = list(range(len(episodes)))
+        totals = [0.0] * len(episodes)
+        while running:
+            draws = None if deterministic else np.array(
+                [action_rngs[first + j].random() for j in running])
+            actions = choose_actions(policy, np.stack([obs[j] for j in running]), draws)
+            still_running = []
+            for j, action in zip(running, actions):
+                obs[j], reward, terminated, truncated, _ = envs[j].step(int(action))
+                totals[j] += float(reward)
+                if terminated:
+                    successes += 1
+                if not (terminated or truncated):
+                    still_running.append(j)
+            running = still_running
+        returns.extend(totals)
     return EvaluationResult(success_rate=successes / n_episodes,
                             mean_return=float(np.mean(returns)), n_episodes=n_episodes,
                             n_layouts=min(len(layouts), n_episodes))

@@ -22,21 +22,23 @@ from xar_pipeline.errors import RunFolderError
 class PPOConfig:
     """Training budget and PPO hyperparameters (SB3's names)."""
 
-    total_timesteps: int = field(default=1_500_000, metadata={"min": 1})
+    total_timesteps: int = field(default=800_000, metadata={"min": 1})
     stop_at_success: float = field(default=0.98, metadata={"min": 0.0, "max": 1.0, "doc":
-        "stop early once the deterministic policy succeeds this often on training layouts"})
+        "stop early once the greedy policy succeeds this often on training layouts"})
     check_every: int = field(default=40_960, metadata={"min": 1})
-    check_episodes: int = field(default=100, metadata={"min": 1})
+    check_episodes: int = field(default=200, metadata={"min": 1})
     n_envs: int = field(default=8, metadata={"min": 1})
     n_steps: int = field(default=128, metadata={"min": 2})
     batch_size: int = field(default=256, metadata={"min": 2})
     n_epochs: int = field(default=4, metadata={"min": 1})
     learning_rate: float = field(default=1e-3, metadata={"min": 0.0})
+    learning_rate_schedule: str = field(default="linear", metadata={"choices": (
+        "constant", "linear")})  # linear: down to 0 at total_timesteps
     gamma: float = field(default=0.99, metadata={"min": 0.0, "max": 1.0})
     gae_lambda: float = field(default=0.95, metadata={"min": 0.0, "max": 1.0})
     clip_range: float = field(default=0.2, metadata={"min": 0.0})
     ent_coef: float = field(default=0.01, metadata={"min": 0.0})
-    net_arch: tuple[int, ...] = (64, 64)
+    net_arch: tuple[int, ...] = (128, 128)
 
 
 class PPOAgent:
@@ -50,7 +52,7 @@ class PPOAgent:
     def create(cls, env: DummyVecEnv, config: PPOConfig, seed: int) -> "PPOAgent":
         model = PPO(
             "MlpPolicy", env, n_steps=config.n_steps, batch_size=config.batch_size,
-            n_epochs=config.n_epochs, learning_rate=config.learning_rate, gamma=config.gamma,
+            n_epochs=config.n_epochs, learning_rate=_schedule(config), gamma=config.gamma,
             gae_lambda=config.gae_lambda, clip_range=config.clip_range,
             ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)},
             seed=seed, device="cpu", verbose=0)
@@ -64,10 +66,12 @@ class PPOAgent:
             probs = self.model.policy.get_distribution(obs_tensor).distribution.probs
         return probs.cpu().numpy().reshape(-1, self.n_actions)
 
-    def learn(self, timesteps: int, on_step: Callable[[int], None] | None = None) -> None:
-        """Train for ``timesteps`` more steps; ``on_step(n)`` is told of every ``n`` steps done."""
-        callback = _StepReporter(on_step) if on_step else None
-        self.model.learn(timesteps, reset_num_timesteps=False, callback=callback)
+    def learn(self, timesteps: int, on_step: Callable[[int], bool] | None = None) -> None:
+        """Train for up to ``timesteps`` steps in one SB3 ``learn`` call (so that schedules
+        span the whole budget). ``on_step(total_steps_so_far)`` is called after every vector
+        step; it returns False to stop training early."""
+        callback = _StepCallback(on_step) if on_step else None
+        self.model.learn(timesteps, callback=callback)
 
     @property
     def timesteps(self) -> int:
@@ -93,11 +97,16 @@ def make_vec_env(make_env: Callable[[int], gym.Env], n_envs: int, seed: int) -> 
     return vec
 
 
-class _StepReporter(BaseCallback):
-    def __init__(self, on_step: Callable[[int], None]):
+def _schedule(config: PPOConfig) -> float | Callable[[float], float]:
+    if config.learning_rate_schedule == "constant":
+        return config.learning_rate
+    return lambda progress_remaining: config.learning_rate * progress_remaining
+
+
+class _StepCallback(BaseCallback):
+    def __init__(self, on_step: Callable[[int], bool]):
         super().__init__()
-        self._on_step_done = on_step
+        self._report = on_step
 
     def _on_step(self) -> bool:
-        self._on_step_done(self.training_env.num_envs)
-        return True
+        return self._report(self.num_timesteps)

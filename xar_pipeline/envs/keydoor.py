@@ -221,6 +221,56 @@ def symbolic_observation(layout: KeyDoorLayout, state: State) -> np.ndarray:
                      1 if key_taken else 0, door_open], dtype=np.float32)
 
 
+#: The agent's subjective view of a state: where each object is relative to the agent
+#: (cells ahead, cells to its right), its compass direction, and what it holds / has opened.
+SUBJECTIVE_FEATURES: tuple[str, ...] = (
+    "key_ahead", "key_right", "door_ahead", "door_right", "goal_ahead", "goal_right",
+    "direction", "holding_key", "door_open")
+
+
+def subjective_features(layout: KeyDoorLayout, state: State) -> np.ndarray:
+    """The state as the agent sees it (see :data:`SUBJECTIVE_FEATURES`).
+
+    The same relation between agent and object gives the same values wherever in the room it
+    happens. Together with the goal's fixed cell this is a one-to-one recoding of the
+    symbolic observation, so a policy on symbolic observations can be queried on it
+    (:func:`symbolic_from_subjective`). A held key is at the agent: ahead 0, right 0.
+    """
+    obs = symbolic_observation(layout, state)
+    return _to_subjective(obs[None], layout.size)[0]
+
+
+def _to_subjective(obs: np.ndarray, size: int) -> np.ndarray:
+    agent, direction = obs[:, 4:6], obs[:, 6].astype(int) % 4
+    ahead = np.array(DIRECTION_VECTORS, dtype=np.float32)[direction]
+    right = np.array(DIRECTION_VECTORS, dtype=np.float32)[(direction + 1) % 4]
+    goal = np.full_like(agent, size - 2)
+    columns = []
+    for cell in (obs[:, 0:2], obs[:, 2:4], goal):
+        offset = cell - agent
+        columns += [(offset * ahead).sum(1), (offset * right).sum(1)]
+    return np.stack(columns + [obs[:, 6], obs[:, 7], obs[:, 8]], axis=1).astype(np.float32)
+
+
+def symbolic_from_subjective(features: np.ndarray, size: int) -> np.ndarray:
+    """The inverse of :func:`subjective_features` for a batch ``(n, 9)``: symbolic observations.
+
+    Values need not be integers (SHAP mixes features of different states); the direction is
+    rounded to the nearest compass point.
+    """
+    features = np.asarray(features, dtype=np.float32)
+    direction = np.rint(features[:, 6]).astype(int) % 4
+    ahead = np.array(DIRECTION_VECTORS, dtype=np.float32)[direction]
+    right = np.array(DIRECTION_VECTORS, dtype=np.float32)[(direction + 1) % 4]
+
+    def offset(i: int) -> np.ndarray:
+        return features[:, i:i + 1] * ahead + features[:, i + 1:i + 2] * right
+
+    agent = (size - 2) - offset(4)
+    return np.concatenate([agent + offset(0), agent + offset(2), agent, features[:, 6:9]],
+                          axis=1).astype(np.float32)
+
+
 def state_label(state: State) -> str:
     """A short human-readable name of a state, e.g. ``(1,2) east, key 1, door closed``."""
     x, y, d, key_taken, door_open = state

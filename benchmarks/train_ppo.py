@@ -1,0 +1,68 @@
+"""PPO training steps per second, and seconds to reach 95% success on held-out layouts,
+for the default manifest.
+
+    .venv/bin/python benchmarks/train_ppo.py [--manifest experiments/default.yaml] [--seeds 0]
+
+Trains as ``xar run`` does (same env, split and hyperparameters, one torch thread), but
+every ``check_every`` steps evaluates the policy (sampling its actions, as the run's
+``policy.success_rate`` does) on the *held-out* layouts
+(time excluded), and reports the training seconds at the first check that reaches 95%; it
+stops there, or with ``--full-curve`` goes on to the budget.
+"""
+
+import argparse
+import time
+
+import torch
+
+from xar_pipeline.agents import PPOAgent, evaluate_policy, make_vec_env
+from xar_pipeline.manifest import load_manifest
+from xar_pipeline.runner import make_env, room_of, split_layouts
+
+TARGET = 0.95
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--manifest", default="experiments/default.yaml")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--full-curve", action="store_true",
+                        help="keep training to the budget after reaching the target")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    manifest = load_manifest(args.manifest)
+    cfg = manifest.training
+    for seed in args.seeds:
+        rooms = {room_of(manifest.layout(s)).layout_id: room_of(manifest.layout(s))
+                 for s in manifest.scenarios}
+        train_layouts, held_out = split_layouts(manifest, rooms, seed)
+        vec = make_vec_env(lambda i: make_env(manifest, train_layouts), cfg.n_envs, seed)
+        agent = PPOAgent.create(vec, cfg, seed)
+        curve, reached, paused = [], None, 0.0
+        started = time.perf_counter()
+
+        def on_step(timesteps: int) -> bool:
+            nonlocal reached, paused
+            if timesteps < (len(curve) + 1) * cfg.check_every:
+                return True
+            pause_started = time.perf_counter()
+            success = evaluate_policy(agent, lambda: make_env(manifest, held_out), held_out,
+                                      args.episodes, seed, deterministic=False).success_rate
+            curve.append(f"{timesteps // 1000}k:{success:.2f}")
+            paused += time.perf_counter() - pause_started
+            if reached is None and success >= TARGET:
+                reached = (time.perf_counter() - started - paused, timesteps)
+            return reached is None or args.full_curve
+
+        agent.learn(cfg.total_timesteps, on_step)
+        training_seconds = time.perf_counter() - started - paused
+        print(f"seed {seed}: {agent.timesteps / training_seconds:,.0f} PPO steps/s; "
+              + (f"{TARGET:.0%} held-out success after {reached[0]:.1f} s "
+                 f"({reached[1]:,} steps)" if reached else
+                 f"never reached {TARGET:.0%} within {agent.timesteps:,} steps"))
+        print(f"  held-out success by steps: {' '.join(curve)}")
+
+
+if __name__ == "__main__":
+    main()
