@@ -4,10 +4,10 @@ for the default manifest.
     .venv/bin/python benchmarks/train_ppo.py [--manifest experiments/default.yaml] [--seeds 0]
 
 Trains as ``xar run`` does (same env, split and hyperparameters, one torch thread), but
-every ``check_every`` steps evaluates the policy (sampling its actions, as the run's
-``policy.success_rate`` does) on the *held-out* layouts
-(time excluded), and reports the training seconds at the first check that reaches 95%; it
-stops there, or with ``--full-curve`` goes on to the budget.
+every ``check_every`` steps evaluates the policy on the *held-out* layouts (time excluded),
+both sampling its actions (as the run's ``policy.success_rate``) and greedily (its
+``policy.greedy``), and reports the training seconds at the first check where each reaches
+95%; it stops when both have, or with ``--full-curve`` goes on to the budget.
 """
 
 import argparse
@@ -20,6 +20,7 @@ from xar_pipeline.manifest import load_manifest
 from xar_pipeline.runner import make_env, room_of, split_layouts
 
 TARGET = 0.95
+MODES = {"sampling": False, "greedy": True}  # mode -> evaluate_policy's deterministic
 
 
 def main() -> None:
@@ -39,30 +40,33 @@ def main() -> None:
         train_layouts, held_out = split_layouts(manifest, rooms, seed)
         vec = make_vec_env(lambda i: make_env(manifest, train_layouts), cfg.n_envs, seed)
         agent = PPOAgent.create(vec, cfg, seed)
-        curve, reached, paused = [], None, 0.0
+        curve, reached, paused = [], {}, 0.0
         started = time.perf_counter()
 
         def on_step(timesteps: int) -> bool:
-            nonlocal reached, paused
+            nonlocal paused
             if timesteps < (len(curve) + 1) * cfg.check_every:
                 return True
             pause_started = time.perf_counter()
-            success = evaluate_policy(agent, lambda: make_env(manifest, held_out), held_out,
-                                      args.episodes, seed, deterministic=False).success_rate
-            curve.append(f"{timesteps // 1000}k:{success:.2f}")
+            point = []
+            for mode, deterministic in MODES.items():
+                success = evaluate_policy(agent, lambda: make_env(manifest, held_out), held_out,
+                                          args.episodes, seed, deterministic).success_rate
+                point.append(f"{success:.2f}")
+                if mode not in reached and success >= TARGET:
+                    reached[mode] = (time.perf_counter() - started - paused, timesteps)
+            curve.append(f"{timesteps // 1000}k:{'/'.join(point)}")
             paused += time.perf_counter() - pause_started
-            if reached is None and success >= TARGET:
-                reached = (time.perf_counter() - started - paused, timesteps)
-            return reached is None or args.full_curve
+            return len(reached) < len(MODES) or args.full_curve
 
         agent.learn(cfg.total_timesteps, on_step)
         training_seconds = time.perf_counter() - started - paused
-        print(f"seed {seed}: {agent.timesteps / training_seconds:,.0f} PPO steps/s; "
-              + (f"{TARGET:.0%} held-out success after {reached[0]:.1f} s "
-                 f"({reached[1]:,} steps)" if reached else
-                 f"never reached {TARGET:.0%} within {agent.timesteps:,} steps"))
-        print(f"  held-out success by steps: {' '.join(curve)}")
-
+        print(f"seed {seed}: {agent.timesteps / training_seconds:,.0f} PPO steps/s")
+        for mode in MODES:
+            print(f"  {mode}: " + (f"{TARGET:.0%} held-out success after {reached[mode][0]:.1f} s"
+                                   f" ({reached[mode][1]:,} steps)" if mode in reached else
+                                   f"never reached {TARGET:.0%} in {agent.timesteps:,} steps"))
+        print(f"  held-out success (sampling/greedy) by steps: {' '.join(curve)}")
 
 if __name__ == "__main__":
     main()

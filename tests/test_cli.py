@@ -30,7 +30,12 @@ def test_run_writes_the_run_folder(tiny_run):
                 "scenarios"):
         assert key in results
     assert set(results["policy"]) >= {"success_rate", "mean_return", "n_episodes"}
-    assert set(results["timings"]) == {"train", "evaluate", "world_models"}
+    assert set(results["timings"]) == {"train", "evaluate", "world_models", "importance"}
+    scenes = results["scenarios"][0]["scenes"]
+    assert scenes and scenes[0]["step"] == 1
+    assert set(scenes[0]) >= {"step", "state", "action", "next_state", "concept", "importance",
+                              "important", "baseline_importance"}
+    assert scenes[-1]["next_state"][:2] == [3, 3]  # the plan ends at the goal
     (room,) = results["world_models"]
     wm = results["world_models"][room]
     assert wm["ideal"]["nodes"] == 45 and wm["learned"]["nodes"] <= 45

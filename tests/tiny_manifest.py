@@ -9,6 +9,7 @@ TINY = {
     "training": {"total_timesteps": 2048, "check_every": 1024, "check_episodes": 5,
                  "n_envs": 2, "n_steps": 256, "batch_size": 64, "eval_episodes": 10},
     "world_model": {"min_transitions": 600, "max_exploration_episodes": 5},
+    "importance": {"background": 8, "monte_carlo_rollouts": 10},
     "scenarios": [{"id": "a", "layout": {"keys": [[1, 1]], "door": [2, 2], "agent": [1, 3, 3]}}],
 }
 

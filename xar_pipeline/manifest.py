@@ -21,6 +21,7 @@ import yaml
 from xar_pipeline.agents.ppo import PPOConfig
 from xar_pipeline.envs.keydoor import OBSERVATION_MODES, KeyDoorLayout
 from xar_pipeline.errors import ManifestError
+from xar_pipeline.importance import ImportanceConfig
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,7 @@ class Manifest:
     env: EnvConfig = EnvConfig()
     training: TrainingConfig = TrainingConfig()
     world_model: WorldModelConfig = WorldModelConfig()
+    importance: ImportanceConfig | None = ImportanceConfig()
     scenarios: tuple[ScenarioConfig, ...] = ()
 
     def layout(self, scenario: ScenarioConfig) -> KeyDoorLayout:
@@ -91,6 +93,11 @@ def load_manifest(path: str | Path) -> Manifest:
 def parse_manifest(data: Any, source: str = "manifest") -> Manifest:
     """Validate already-parsed manifest data (a mapping)."""
     manifest = _convert(data, Manifest, "", source)
+    if manifest.importance is not None and manifest.env.observation != "symbolic":
+        raise ManifestError(f"{source}: importance: needs env.observation 'symbolic' (SHAP "
+                            "queries the policy through the subjective recoding of the "
+                            f"symbolic observation), got {manifest.env.observation!r}; set "
+                            "importance: null to skip the importance stage")
     ids = [s.id for s in manifest.scenarios]
     for i, scenario in enumerate(manifest.scenarios):
         if ids.index(scenario.id) != i:

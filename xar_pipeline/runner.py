@@ -7,7 +7,9 @@
    and greedily);
 4. for every scenario layout, build the learned world model (training experience, topped up
    by exploration) and the ideal one (breadth-first search), save both, and compare them;
-5. write ``results.json``.
+5. for every scenario, plan from its query state to the goal and find each step's action
+   concept and importance (and the 2021 baseline's);
+6. write ``results.json``.
 """
 
 from __future__ import annotations
@@ -29,15 +31,20 @@ from tqdm import tqdm
 from xar_pipeline import __version__
 from xar_pipeline._files import write_atomic, write_json
 from xar_pipeline.agents import PPOAgent, evaluate_policy, make_vec_env
+from xar_pipeline.agents.evaluate import plan
 from xar_pipeline.envs.keydoor import (
+    ACTION_NAMES,
     KeyDoorDynamics,
     KeyDoorEnv,
     KeyDoorLayout,
+    KeyDoorView,
     all_layouts,
     state_label,
 )
 from xar_pipeline.errors import RunFolderError
+from xar_pipeline.importance import RewardModel, explain_plan
 from xar_pipeline.manifest import Manifest
+from xar_pipeline.types import Scene
 from xar_pipeline.world_model import (
     ExperienceRecorder,
     build_world_model,
@@ -66,8 +73,8 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
     """Run every stage of ``manifest`` and write the run folder ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    train_seed, check_seed, eval_seed, explore_seed = (
-        int(s.generate_state(1)[0]) for s in np.random.SeedSequence(manifest.seed).spawn(4))
+    train_seed, check_seed, eval_seed, explore_seed, importance_seed = (
+        int(s.generate_state(1)[0]) for s in np.random.SeedSequence(manifest.seed).spawn(5))
     timings: dict[str, float] = {}
 
     # 1. Layouts: scenario rooms are always trained on (their learned world models come from
@@ -101,12 +108,13 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
     # 4. World models of each scenario room: learned and ideal, saved and compared.
     started = time.perf_counter()
     recorder = ExperienceRecorder(make_env(manifest, list(scenario_rooms.values())), experience)
-    world_models = {}
+    world_models, ideal_models = {}, {}
     for room_id, room in sorted(scenario_rooms.items()):
         episodes = explore(recorder, agent, room, manifest.world_model.min_transitions,
                            manifest.world_model.max_exploration_episodes, explore_seed)
         learned = build_world_model(experience.get(room_id, {}), state_label=state_label)
-        ideal = enumerate_world_model(KeyDoorDynamics(room), state_label=state_label)
+        ideal = ideal_models[room_id] = enumerate_world_model(KeyDoorDynamics(room),
+                                                              state_label=state_label)
         differences = compare_world_models(learned, ideal)
         paths = {kind: save_world_model(graph, out / "world_models" / f"{room_id}_{kind}.graphml")
                  for kind, graph in (("learned", learned), ("ideal", ideal))}
@@ -122,11 +130,19 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
         }
     timings["world_models"] = time.perf_counter() - started
 
+    # 5. Importance: the scenes of the agent's plan from each scenario's query state to the
+    #    goal, with their action concepts, importance and the 2021 baseline.
+    started = time.perf_counter()
+    scenes = {sid: scenario_scenes(manifest, agent, layout,
+                                   ideal_models[room_of(layout).layout_id], importance_seed, log)
+              for sid, layout in scenario_layouts.items()} if manifest.importance else {}
+    timings["importance"] = time.perf_counter() - started
+
     # The start of every scenario, rendered headless: what the room looks like.
     start_images = {sid: render_start(manifest, layout, out / "panels" / f"{sid}_start.png")
                     for sid, layout in scenario_layouts.items()}
 
-    # 5. results.json, in the keys of the run-folder contract.
+    # 6. results.json, in the keys of the run-folder contract.
     results = {
         "xar_version": __version__,
         "seed": manifest.seed,
@@ -148,7 +164,9 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
         "world_models": world_models,
         "scenarios": [{"id": sid, "layout_id": room_of(layout).layout_id,
                        "layout": layout.to_dict(),
-                       "start_image": str(start_images[sid].relative_to(out))}
+                       "start_image": str(start_images[sid].relative_to(out)),
+                       **({"scenes": [scene.to_dict() for scene in scenes[sid]]}
+                          if sid in scenes else {})}
                       for sid, layout in scenario_layouts.items()],
     }
     write_json(out / "results.json", results)
@@ -243,6 +261,30 @@ def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, che
     log = {"timesteps": agent.timesteps, "checks": checks,
            "seconds": time.perf_counter() - started, "seconds_checking": seconds_checking}
     return agent, merge_experience(r.experience for r in recorders), log
+
+
+def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
+                    world_model, seed: int, log) -> list[Scene]:
+    """Stage 3 for one scenario: plan from its start (the query state) and explain each step.
+
+    Importance is computed exactly on the room's ideal world model, and checked by Monte
+    Carlo rollouts in the real env when the manifest asks for them. A policy that finds no
+    way to the goal has no scenes (and the log says so).
+    """
+    room = room_of(layout)
+    env = make_env(manifest, [room])
+    start = layout.start_states()[0]
+    steps = plan(lambda: make_env(manifest, [room]), agent, start, seed)
+    if steps is None:
+        log(f"warning: the policy found no way to the goal from {list(start)} in room "
+            f"{room.layout_id}; no scenes (train longer)")
+        return []
+    rewards = RewardModel(edge_reward=lambda data: float(data["terminated"]),
+                          time_weight=lambda t: 1.0 - 0.9 * t / env.max_steps,
+                          horizon=env.max_steps)
+    return explain_plan(steps, agent, KeyDoorView(room), world_model, ACTION_NAMES, rewards,
+                        manifest.importance, seed,
+                        monte_carlo=(lambda: make_env(manifest, [room]), KeyDoorDynamics(room)))
 
 
 def render_start(manifest: Manifest, layout: KeyDoorLayout, path: Path) -> Path:

@@ -52,3 +52,25 @@ class EvaluationResult:
     mean_return: float
     n_episodes: int
     n_layouts: int
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One step of the agent's plan from the query state to the target state, with what the
+    importance stage found about it."""
+
+    step: int
+    transition: Transition
+    concept: dict
+    importance: float
+    important: bool
+    baseline_importance: float
+    monte_carlo: dict | None = None
+
+    def to_dict(self) -> dict:
+        return {"step": self.step, "state": list(self.transition.state),
+                "action": self.transition.action,
+                "next_state": list(self.transition.next_state),
+                "concept": self.concept, "importance": self.importance,
+                "important": self.important, "baseline_importance": self.baseline_importance,
+                "monte_carlo": self.monte_carlo}

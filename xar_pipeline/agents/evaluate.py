@@ -7,7 +7,7 @@ from typing import Callable, Sequence
 import gymnasium as gym
 import numpy as np
 
-from xar_pipeline.types import EvaluationResult, Policy
+from xar_pipeline.types import EvaluationResult, Policy, Transition
 
 
 def choose_action(policy: Policy, observation: np.ndarray, rng: np.random.Generator | None) -> int:
@@ -20,7 +20,11 @@ def choose_actions(policy: Policy, observations: np.ndarray,
                    draws: np.ndarray | None) -> np.ndarray:
     """Actions for a batch, with one policy call: the most probable ones when ``draws`` is
     None, else sampled by inverting each row's distribution at its uniform draw."""
-    probs = policy.action_probs(observations)
+    return pick_actions(policy.action_probs(observations), draws)
+
+
+def pick_actions(probs: np.ndarray, draws: np.ndarray | None) -> np.ndarray:
+    """Row-wise argmax of ``probs``, or with uniform ``draws`` a sample from each row."""
     if draws is None:
         return probs.argmax(axis=1)
     cumulative = np.cumsum(probs / probs.sum(axis=1, keepdims=True), axis=1)
@@ -72,3 +76,33 @@ def evaluate_policy(
     return EvaluationResult(success_rate=successes / n_episodes,
                             mean_return=float(np.mean(returns)), n_episodes=n_episodes,
                             n_layouts=min(len(layouts), n_episodes))
+
+
+def plan(make_env: Callable[[], gym.Env], policy: Policy, start: tuple, seed: int,
+         tries: int = 50) -> list[Transition] | None:
+    """The agent's plan from ``start``: its greedy rollout if that reaches the goal, else the
+    shortest of ``tries`` sampled rollouts that does (a greedy policy can loop where the
+    sampling one it was trained as does not); None if none does.
+
+    The env must offer ``set_state`` and ``state`` (the key/door env does).
+    """
+    rng = np.random.default_rng(seed)
+    env = make_env()
+    best = None
+    for attempt in range(tries + 1):
+        env.reset(seed=int(rng.integers(2**31)))
+        env.set_state(start)
+        path, done = [], False
+        obs = env.observe(start)
+        while not done:
+            state = env.state
+            action = choose_action(policy, obs, None if attempt == 0 else rng)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            path.append(Transition(state, env.action_names[action], env.state, float(reward),
+                                   bool(terminated)))
+            done = terminated or truncated
+        if terminated and (best is None or len(path) < len(best)):
+            best = path
+        if attempt == 0 and best is not None:
+            return best
+    return best

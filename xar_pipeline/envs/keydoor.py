@@ -271,6 +271,56 @@ def symbolic_from_subjective(features: np.ndarray, size: int) -> np.ndarray:
                           axis=1).astype(np.float32)
 
 
+def name_concept(changes: Sequence[tuple[str, float, float]], before: dict, after: dict) -> str:
+    """A readable name for an action concept of the key/door world.
+
+    ``changes`` are the concept's ``(feature, before, after)``; ``before`` and ``after`` all
+    subjective features by name. Taking the key and opening the door name themselves;
+    otherwise the concept is about where an object lies relative to the agent: reaching it,
+    moving toward or away from it, or turning toward or away from it.
+    """
+    changed = {name for name, _, _ in changes}
+    if "holding_key" in changed and after["holding_key"] > before["holding_key"]:
+        return "take the key"
+    if "door_open" in changed and after["door_open"] > before["door_open"]:
+        return "open the door"
+    for obj in ("goal", "door", "key"):
+        if not changed & {f"{obj}_ahead", f"{obj}_right"}:
+            continue
+        distance = [abs(s[f"{obj}_ahead"]) + abs(s[f"{obj}_right"]) for s in (before, after)]
+        if distance[1] == 0:
+            return f"reach the {obj}"
+        if distance[1] != distance[0]:
+            return f"move {'toward' if distance[1] < distance[0] else 'away from'} the {obj}"
+        # A turn keeps the distance: say whether the object comes to lie more ahead.
+        more_ahead = after[f"{obj}_ahead"] > before[f"{obj}_ahead"]
+        return f"turn {'toward' if more_ahead else 'away from'} the {obj}"
+    if "direction" in changed:
+        return f"turn to face {DIRECTION_NAMES[int(after['direction']) % 4]}"
+    return "no change that matters to the policy"
+
+
+@dataclass(frozen=True)
+class KeyDoorView:
+    """The agent's subjective view of one room, as the importance stage needs it."""
+
+    layout: KeyDoorLayout
+    feature_names: tuple[str, ...] = SUBJECTIVE_FEATURES
+    #: an object's position is one thing to the agent: both coordinates enter a concept
+    feature_groups: tuple[tuple[str, ...], ...] = (
+        ("key_ahead", "key_right"), ("door_ahead", "door_right"), ("goal_ahead", "goal_right"))
+
+    def features(self, states: Sequence[State]) -> np.ndarray:
+        return np.stack([subjective_features(self.layout, s) for s in states])
+
+    def observations(self, features: np.ndarray) -> np.ndarray:
+        return symbolic_from_subjective(features, self.layout.size)
+
+    def name(self, changes: Sequence[tuple[str, float, float]], before: dict, after: dict
+             ) -> str:
+        return name_concept(changes, before, after)
+
+
 def state_label(state: State) -> str:
     """A short human-readable name of a state, e.g. ``(1,2) east, key 1, door closed``."""
     x, y, d, key_taken, door_open = state

@@ -1,0 +1,88 @@
+import numpy as np
+import pytest
+
+from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorEnv, KeyDoorView
+from xar_pipeline.importance.ate import (
+    MarkovChainModel,
+    blocked_actions,
+    concept_importance,
+    exact_expected_reward,
+    monte_carlo_expected_reward,
+    random_search_importance,
+)
+from xar_pipeline.importance.concepts import ActionConcept
+from xar_pipeline.types import Transition
+from xar_pipeline.world_model import build_world_model, enumerate_world_model
+
+# A toy MDP: from 0, "a" goes to 1 and "b" stays; from 1, "a" reaches the goal 2 (reward 1)
+# and "b" goes back to 0.
+TOY = build_world_model([
+    Transition((0,), "a", (1,), 0.0, False),
+    Transition((0,), "b", (0,), 0.0, False),
+    Transition((1,), "a", (2,), 1.0, True),
+    Transition((1,), "b", (0,), 0.0, False),
+])
+MODEL = MarkovChainModel.from_world_model(TOY, ["a", "b"], lambda d: d["reward"])
+# states are sorted: (0,), (1,), (2,); in 0 a coin flip, in 1 always "a"
+POLICY = np.array([[0.5, 0.5], [1.0, 0.0], [0.5, 0.5]])
+
+
+def test_expected_reward_of_the_toy_mdp_by_hand():
+    # horizon 3: goal at step 2 with prob 1/2, at step 3 with prob 1/4
+    assert exact_expected_reward(MODEL, POLICY, (0,), 3, lambda t: 1.0) == pytest.approx(0.75)
+    weight = lambda t: 1 - t / 10  # noqa: E731
+    assert exact_expected_reward(MODEL, POLICY, (0,), 3, weight) == pytest.approx(
+        0.5 * 0.8 + 0.25 * 0.7)
+
+
+def test_ate_of_the_toy_mdp_by_hand():
+    # Blocking the step 0 -> 1 leaves only "b" in state 0: the goal is never reached.
+    realizes = lambda s, t: (s, t) == ((0,), (1,))  # noqa: E731
+    assert concept_importance(MODEL, POLICY, (0,), 3, lambda t: 1.0, realizes) == pytest.approx(
+        0.75)
+    # Blocking 1 -> 0, which the policy never takes, changes nothing.
+    never = lambda s, t: (s, t) == ((1,), (0,))  # noqa: E731
+    assert concept_importance(MODEL, POLICY, (0,), 3, lambda t: 1.0, never) == pytest.approx(0)
+
+
+def test_random_search_baseline_of_the_toy_mdp_by_hand():
+    # Greedy (argmax, "a" on ties) from 0 reaches the goal at step 2: 1.
+    # One uniform step first: to 1 or stay (1/2 each); then greedy: goal by step 3 either way
+    # within horizon 3, so nothing is lost ...
+    assert random_search_importance(MODEL, POLICY, (0,), 3, lambda t: 1.0, 1) == pytest.approx(0)
+    # ... but within horizon 2, staying loses the goal: half of it is lost.
+    assert random_search_importance(MODEL, POLICY, (0,), 2, lambda t: 1.0, 1) == pytest.approx(
+        0.5)
+
+
+class UniformPolicy:
+    n_actions = 5
+
+    def action_probs(self, observations):
+        return np.full((len(observations), 5), 0.2)
+
+
+@pytest.mark.parametrize("concept", [
+    ActionConcept((("holding_key", 0.0, 1.0),), "take the key"),
+    ActionConcept((("key_ahead", 1.0, 2.0), ("key_right", 0.0, 0.0)), "move away from the key"),
+])
+def test_exact_importance_lies_in_the_monte_carlo_interval(tiny_layout, concept):
+    view, dynamics = KeyDoorView(tiny_layout), KeyDoorDynamics(tiny_layout)
+    model = MarkovChainModel.from_world_model(enumerate_world_model(dynamics), dynamics.action_names,
+                                              lambda d: float(d["terminated"]))
+    policy = UniformPolicy()
+    probs = policy.action_probs(np.zeros((len(model.states), 9)))
+
+    def realizes(s, t):
+        return concept.realized_by(view.features([s])[0], view.features([t])[0],
+                                   view.feature_names)
+
+    weight = lambda t: 1 - 0.9 * t / 100  # noqa: E731
+    start = tiny_layout.start_states()[0]
+    exact = [exact_expected_reward(model, probs, start, 100, weight, blocked=b)
+             for b in (None, blocked_actions(model, realizes))]
+    make_env = lambda: KeyDoorEnv(size=5, layouts=[tiny_layout], max_steps=100)  # noqa: E731
+    for value, blocker in zip(exact, (None, realizes)):
+        mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1, 2000, 0, blocker)
+        assert mc.low <= value <= mc.high
+    assert exact[0] > 0.02  # the uniform policy does reach the goal in 100 steps

@@ -1,0 +1,92 @@
+import numpy as np
+import pytest
+
+from xar_pipeline.envs.keydoor import (
+    Action,
+    KeyDoorLayout,
+    KeyDoorView,
+    name_concept,
+    symbolic_from_subjective,
+    symbolic_observation,
+    transition,
+)
+from xar_pipeline.importance.concepts import action_concept, shap_importance
+
+
+def test_kernel_shap_of_an_additive_policy_is_exact():
+    # P(chosen action) = 0.1 + 0.2 x0 - 0.1 x2: Shapley values are w_j (x_j - E[x_j]).
+    weights = np.array([0.2, 0.0, -0.1])
+
+    def policy(x):
+        p = 0.1 + x @ weights
+        return np.stack([p, 1 - p], axis=1)
+
+    background = np.random.default_rng(0).integers(0, 3, size=(10, 3)).astype(float)
+    x = np.array([[2.0, 1.0, 0.0], [0.0, 2.0, 2.0]])
+    values = shap_importance(policy, background, x, actions=[0, 0])
+    np.testing.assert_allclose(values, weights * (x - background.mean(axis=0)), atol=1e-8)
+    # the other action's probability is 1 - p: the values flip sign
+    np.testing.assert_allclose(shap_importance(policy, background, x, [1, 1]), -values, atol=1e-8)
+
+
+def test_shap_leaves_numpy_global_rng_alone():
+    np.random.seed(5)
+    expected = np.random.random()
+    np.random.seed(5)
+    shap_importance(lambda x: np.stack([x[:, 0], 1 - x[:, 0]], 1) / 3,
+                    np.eye(3), np.ones((1, 3)), [0])
+    assert np.random.random() == expected
+
+
+def step_concept(layout, state, action, key_weight=1.0):
+    """The concept of one step when the policy cares about the key's position most."""
+    view = KeyDoorView(layout)
+    after = transition(layout, state, action)[0]
+    before_f, after_f = view.features([state, after])
+    importance = np.array([key_weight, key_weight, 0.1, 0.1, 0.2, 0.2, 0.3, 0.1, 0.1])
+    return action_concept(before_f, after_f, importance, importance, view.feature_names, 0.8,
+                          view.name, view.feature_groups), view, (before_f, after_f)
+
+
+def test_same_relation_at_two_places_gives_the_same_concept():
+    layout = KeyDoorLayout(7, ((3, 1), (3, 4)), (4, 3))
+    # Two places two cells west of a key, facing it (east): one step forward.
+    first, view, _ = step_concept(layout, (1, 1, 0, 0, 0), Action.forward)
+    second, _, features = step_concept(layout, (1, 4, 0, 0, 0), Action.forward)
+    assert first == second
+    assert first.name == "move toward the key"
+    assert first.changes == (("key_ahead", 2.0, 1.0), ("key_right", 0.0, 0.0))
+    assert second.realized_by(*features, view.feature_names)
+
+
+def test_only_important_changed_features_enter_the_concept():
+    names = ("a", "b", "c")
+    before, after = np.array([0.0, 0.0, 0.0]), np.array([1.0, 1.0, 0.0])
+    concept = action_concept(before, after, np.array([1.0, 0.5, 2.0]), np.array([0, 0, 0.0]),
+                             names, 0.4, lambda c, b, a: "x")
+    # a: changed, 1.0 > 0.4 * 2.0; b: changed but 0.5 < 0.8; c: important but unchanged
+    assert concept.changes == (("a", 0.0, 1.0),)
+
+
+@pytest.mark.parametrize("changes, before, after, name", [
+    ((("holding_key", 0, 1),), {"holding_key": 0}, {"holding_key": 1}, "take the key"),
+    ((("door_open", 0, 1),), {"door_open": 0}, {"door_open": 1}, "open the door"),
+    ((("goal_ahead", 1, 0), ("goal_right", 0, 0)), {"goal_ahead": 1, "goal_right": 0},
+     {"goal_ahead": 0, "goal_right": 0}, "reach the goal"),
+    ((("door_ahead", 2, 3), ("door_right", 0, 0)), {"door_ahead": 2, "door_right": 0},
+     {"door_ahead": 3, "door_right": 0}, "move away from the door"),
+    ((("key_ahead", 0, 2), ("key_right", 2, 0)), {"key_ahead": 0, "key_right": 2},
+     {"key_ahead": 2, "key_right": 0}, "turn toward the key"),
+    ((), {}, {}, "no change that matters to the policy"),
+])
+def test_concept_names(changes, before, after, name):
+    assert name_concept(changes, before, after) == name
+
+
+def test_subjective_view_recodes_the_symbolic_observation_one_to_one():
+    layout = KeyDoorLayout(7, ((1, 4),), (3, 2))
+    view = KeyDoorView(layout)
+    states = [(x, y, d, k, o) for x in (1, 2) for y in (1, 3, 5) for d in range(4)
+              for k, o in ((0, 0), (1, 0), (1, 1)) if (x, y) != (1, 4)]
+    recoded = symbolic_from_subjective(view.features(states), 7)
+    np.testing.assert_array_equal(recoded, [symbolic_observation(layout, s) for s in states])

@@ -1,0 +1,133 @@
+"""Stage 3: which scenes of the agent's plan matter, and why.
+
+:func:`explain_plan` is the entry: for each step of a plan it finds the action concept (SHAP on
+the policy, in the agent's subjective view), its importance as an average treatment effect
+under do-interventions (exact on a world model; optionally Monte Carlo in the real env), and
+the 2021 random-search baseline beside it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Protocol, Sequence
+
+import numpy as np
+
+from xar_pipeline.importance.ate import (
+    MarkovChainModel,
+    concept_importance,
+    monte_carlo_expected_reward,
+    random_search_importance,
+)
+from xar_pipeline.importance.concepts import ActionConcept, action_concept, shap_importance
+from xar_pipeline.types import Policy, Scene, State, Transition, WorldModel
+from xar_pipeline.world_model.enumerate import Dynamics
+
+
+@dataclass(frozen=True)
+class ImportanceConfig:
+    alpha: float = field(default=0.8, metadata={"min": 0.0, "max": 1.0})
+    threshold: float = field(default=0.1, metadata={"min": 0.0})
+    background: int = field(default=32, metadata={"min": 1})
+    baseline_depth: int = field(default=3, metadata={"min": 1})
+    monte_carlo_rollouts: int = field(default=100, metadata={"min": 0})
+
+
+class SubjectiveView(Protocol):
+    """How an environment's states look to the agent, and how to query the policy on them."""
+
+    feature_names: Sequence[str]
+    feature_groups: Sequence[Sequence[str]]
+
+    def features(self, states: Sequence[State]) -> np.ndarray: ...
+
+    def observations(self, features: np.ndarray) -> np.ndarray: ...
+
+    def name(self, changes: Sequence[tuple[str, float, float]], before: dict, after: dict
+             ) -> str: ...
+
+
+@dataclass(frozen=True)
+class RewardModel:
+    """How a world model's edges pay: ``edge_reward(edge_data) * time_weight(step)``."""
+
+    edge_reward: Callable[[dict], float]
+    time_weight: Callable[[int], float]
+    horizon: int
+
+
+def explain_plan(
+    plan: Sequence[Transition],
+    policy: Policy,
+    view: SubjectiveView,
+    world_model: WorldModel,
+    action_names: Sequence[str],
+    rewards: RewardModel,
+    config: ImportanceConfig,
+    seed: int,
+    monte_carlo: tuple[Callable[[], object], Dynamics] | None = None,
+) -> list[Scene]:
+    """The scenes of ``plan`` (its first state is the query state, at episode step 0).
+
+    ``world_model`` is the model the exact importance is computed on; its states give SHAP
+    its background. ``monte_carlo`` = (make_env, dynamics) adds rollout estimates.
+    """
+    rng = np.random.default_rng(seed)
+    states = [t.state for t in plan] + [plan[-1].next_state]
+    actions = [action_names.index(t.action) for t in plan]
+    nodes = sorted(world_model.nodes)
+    picked = rng.choice(len(nodes), size=min(config.background, len(nodes)), replace=False)
+    background = view.features([nodes[i] for i in sorted(picked)])
+
+    def policy_on_features(features: np.ndarray) -> np.ndarray:
+        return policy.action_probs(view.observations(features))
+
+    features = view.features(states)
+    # |SHAP| of the chosen action in every state that chose one; the target state chose none.
+    magnitudes = np.abs(shap_importance(policy_on_features, background, features[:-1], actions))
+    magnitudes = np.vstack([magnitudes, np.zeros(features.shape[1])])
+
+    model = MarkovChainModel.from_world_model(world_model, action_names, rewards.edge_reward)
+    probs = policy.action_probs(view.observations(view.features(model.states)))
+    start = states[0]
+    scenes = []
+    for t, transition in enumerate(plan):
+        concept = action_concept(features[t], features[t + 1], magnitudes[t], magnitudes[t + 1],
+                                 view.feature_names, config.alpha, view.name,
+                                 view.feature_groups)
+        realizes = _realizer(concept, view)
+        importance = concept_importance(model, probs, start, rewards.horizon,
+                                        rewards.time_weight, realizes)
+        baseline = random_search_importance(model, probs, transition.state,
+                                            rewards.horizon - t, rewards.time_weight,
+                                            config.baseline_depth, first_step=t + 1)
+        estimate = None
+        if monte_carlo is not None and config.monte_carlo_rollouts and concept.changes:
+            make_env, dynamics = monte_carlo
+            runs = [monte_carlo_expected_reward(make_env, policy, dynamics, start, 1,
+                                                config.monte_carlo_rollouts,
+                                                int(rng.integers(2**31)), blocker)
+                    for blocker in (None, realizes)]
+            half = np.hypot(runs[0].high - runs[0].mean, runs[1].high - runs[1].mean)
+            diff = runs[0].mean - runs[1].mean
+            estimate = {"importance": diff, "low": diff - half, "high": diff + half,
+                        "rollouts": config.monte_carlo_rollouts}
+        scenes.append(Scene(step=t + 1, transition=transition, concept=concept.to_dict(),
+                            importance=importance, important=importance > config.threshold,
+                            baseline_importance=baseline, monte_carlo=estimate))
+    return scenes
+
+
+def _realizer(concept: ActionConcept, view: SubjectiveView) -> Callable[[State, State], bool]:
+    cache: dict[State, np.ndarray] = {}
+
+    def features(state: State) -> np.ndarray:
+        if state not in cache:
+            cache[state] = view.features([state])[0]
+        return cache[state]
+
+    return lambda s, t: concept.realized_by(features(s), features(t), view.feature_names)
+
+
+__all__ = ["ActionConcept", "ImportanceConfig", "RewardModel", "SubjectiveView",
+           "explain_plan", "action_concept", "concept_importance", "shap_importance"]

@@ -1,0 +1,249 @@
+"""Importance of an action concept as an average treatment effect (Appendix C, Eq. C.3):
+
+    I(CA) = E[r | π, do(allow(CA) = 1)] - E[r | π, do(allow(CA) = 0)]
+
+``allow(CA) = 0`` blocks every action whose transition realizes the concept: the policy's
+probability of such actions is renormalized over the others (if every action is blocked the
+agent stays where it is). Two estimators of the same quantity:
+
+- :func:`exact_expected_reward` propagates the state distribution under the (possibly
+  blocked) policy through a world model, step by step, with the time-dependent reward:
+  no sampling.
+- :func:`monte_carlo_expected_reward` runs rollouts in the real environment and gives a 95%
+  confidence interval.
+
+And the 2021 baseline (Sakai et al., *Adv. Robot.* 35(17), the paper's ref. [6]):
+:func:`random_search_importance`, the loss of expected reward when the agent, at a step of its
+plan, searches randomly for ``depth`` steps before following its greedy policy again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from scipy import sparse
+
+from xar_pipeline.agents.evaluate import pick_actions
+from xar_pipeline.types import Policy, State, WorldModel
+from xar_pipeline.world_model.enumerate import Dynamics
+
+
+@dataclass(frozen=True)
+class MarkovChainModel:
+    """A world model in array form: for each state index and action, its outcomes.
+
+    ``outcomes[i][a]`` is a list of ``(j, prob, reward, terminated)``; an action the model has
+    never seen taken in a state is missing (the agent then stays put: nothing is known).
+    """
+
+    states: tuple[State, ...]
+    index: dict
+    outcomes: tuple[tuple[tuple[tuple[int, float, float, bool], ...], ...], ...]
+
+    @classmethod
+    def from_world_model(cls, graph: WorldModel, action_names: Sequence[str],
+                         edge_reward: Callable[[dict], float]) -> "MarkovChainModel":
+        states = tuple(sorted(graph.nodes))
+        index = {s: i for i, s in enumerate(states)}
+        action_index = {name: k for k, name in enumerate(action_names)}
+        table: list[list[list]] = [[[] for _ in action_names] for _ in states]
+        for s, t, action, data in graph.edges(keys=True, data=True):
+            table[index[s]][action_index[action]].append(
+                (index[t], float(data["prob"]), edge_reward(data), bool(data["terminated"])))
+        return cls(states, index, tuple(tuple(tuple(o) for o in row) for row in table))
+
+
+def blocked_actions(model: MarkovChainModel, realizes: Callable[[State, State], bool]
+                    ) -> np.ndarray:
+    """``(n_states, n_actions)`` mask of the actions some outcome of which realizes a concept."""
+    n_actions = len(model.outcomes[0]) if model.outcomes else 0
+    mask = np.zeros((len(model.states), n_actions), dtype=bool)
+    for i, row in enumerate(model.outcomes):
+        for a, outcomes in enumerate(row):
+            mask[i, a] = any(realizes(model.states[i], model.states[j]) for j, *_ in outcomes)
+    return mask
+
+
+def restrict(probs: np.ndarray, blocked: np.ndarray | None) -> np.ndarray:
+    """The policy with ``blocked`` actions removed and the rest renormalized.
+
+    A row with every action blocked becomes all zeros: the agent stays put."""
+    if blocked is None:
+        return probs
+    allowed = np.where(blocked, 0.0, probs)
+    total = allowed.sum(axis=1, keepdims=True)
+    return np.divide(allowed, total, out=np.zeros_like(allowed), where=total > 0)
+
+
+def exact_expected_reward(
+    model: MarkovChainModel,
+    policy_probs: np.ndarray,
+    start: State,
+    horizon: int,
+    time_weight: Callable[[int], float],
+    first_step: int = 1,
+    blocked: np.ndarray | None = None,
+    lead_in: tuple[np.ndarray, int] | None = None,
+) -> float:
+    """E[r] over ``horizon`` steps from ``start``, propagating the state distribution.
+
+    Parameters
+    ----------
+    policy_probs
+        ``(n_states, n_actions)``: the policy in every state of the model.
+    time_weight
+        Multiplies an edge's reward when it is collected at step ``t`` of the episode
+        (key/door: ``1 - 0.9 t / max_steps``).
+    first_step
+        The episode step number of the first step taken from ``start``.
+    blocked
+        Actions removed from the policy (``do(allow(CA) = 0)``).
+    lead_in
+        ``(probs, k)``: follow ``probs`` for the first ``k`` steps instead (the random search
+        of the 2021 baseline).
+    """
+    n = len(model.states)
+    transition, reward = _chain(model, restrict(policy_probs, blocked))
+    if lead_in is not None:
+        lead_transition, lead_reward = _chain(model, lead_in[0])
+    p = np.zeros(n)
+    p[model.index[start]] = 1.0
+    total = 0.0
+    for k in range(horizon):
+        if lead_in is not None and k < lead_in[1]:
+            step_transition, step_reward = lead_transition, lead_reward
+        else:
+            step_transition, step_reward = transition, reward
+        total += time_weight(first_step + k) * float(p @ step_reward)
+        p = step_transition @ p
+        if p.sum() < 1e-12:
+            break
+    return total
+
+
+def _chain(model: MarkovChainModel, probs: np.ndarray):
+    """The Markov chain of ``probs`` on ``model``: the sparse matrix of moves between
+    non-terminal states (mass reaching a terminal state leaves), and each state's expected
+    reward of one step."""
+    n = len(model.states)
+    rows, cols, weights, reward = [], [], [], np.zeros(n)
+    for i, row in enumerate(model.outcomes):
+        stay = 1.0 - probs[i].sum()  # mass of blocked rows and unknown actions stays put
+        for a, outcomes in enumerate(row):
+            if not outcomes:
+                stay += probs[i, a]
+            for j, prob, r, terminated in outcomes:
+                weight = probs[i, a] * prob
+                reward[i] += weight * r
+                if not terminated:
+                    rows.append(i), cols.append(j), weights.append(weight)
+        rows.append(i), cols.append(i), weights.append(stay)
+    # Transposed, so that one step of the distribution is a sparse matrix-vector product.
+    return sparse.csr_matrix((weights, (cols, rows)), shape=(n, n)), reward
+
+
+@dataclass(frozen=True)
+class MonteCarloEstimate:
+    mean: float
+    low: float
+    high: float
+    n_rollouts: int
+
+
+def monte_carlo_expected_reward(
+    make_env: Callable[[], Any],
+    policy: Policy,
+    dynamics: Dynamics,
+    start: State,
+    first_step: int,
+    n_rollouts: int,
+    seed: int,
+    realizes: Callable[[State, State], bool] | None = None,
+) -> MonteCarloEstimate:
+    """E[r] from ``start`` by ``n_rollouts`` rollouts of the policy in the real environment,
+    with a 95% normal confidence interval.
+
+    The env must offer ``set_state(state)``, ``observe(state)``, ``state`` and
+    ``step_count`` (the key/door env does); rollouts run side by side so that the policy is
+    called once per step for all of them. With ``realizes``, an action is blocked when the
+    true dynamics say it would realize the concept, and the policy renormalized.
+    """
+    rng = np.random.default_rng(seed)
+    envs = [make_env() for _ in range(n_rollouts)]
+    for env in envs:
+        env.reset(seed=int(rng.integers(2**31)))
+        env.set_state(start)
+        env.step_count = first_step - 1
+    n_actions = len(dynamics.action_names)
+    blocked_in: dict[State, np.ndarray] = {}  # the dynamics are fixed: look each state up once
+
+    def blocked(state: State) -> np.ndarray:
+        if state not in blocked_in:
+            blocked_in[state] = np.array([any(realizes(state, t) for t, *_ in
+                                              dynamics.outcomes(state, a))
+                                          for a in range(n_actions)])
+        return blocked_in[state]
+
+    returns = np.zeros(n_rollouts)
+    running = list(range(n_rollouts))
+    while running:
+        states = [envs[i].state for i in running]
+        probs = policy.action_probs(np.stack([envs[i].observe(s) for i, s in zip(running, states)]))
+        if realizes is not None:
+            probs = restrict(probs, np.stack([blocked(s) for s in states]))
+        stuck = probs.sum(axis=1) == 0  # every action blocked: the agent stays put
+        actions = pick_actions(probs + stuck[:, None], rng.random(len(running)))
+        still = []
+        for i, action, is_stuck in zip(running, actions, stuck):
+            if is_stuck:
+                envs[i].step_count += 1
+                done = envs[i].step_count >= envs[i].max_steps
+            else:
+                _, reward, terminated, truncated, _ = envs[i].step(int(action))
+                returns[i] += reward
+                done = terminated or truncated
+            if not done:
+                still.append(i)
+        running = still
+    mean = float(returns.mean())
+    half = 1.96 * float(returns.std(ddof=1)) / np.sqrt(len(returns)) if len(returns) > 1 else 0
+    return MonteCarloEstimate(mean, mean - half, mean + half, len(returns))
+
+
+def concept_importance(
+    model: MarkovChainModel,
+    policy_probs: np.ndarray,
+    start: State,
+    horizon: int,
+    time_weight: Callable[[int], float],
+    realizes: Callable[[State, State], bool],
+    first_step: int = 1,
+) -> float:
+    """Eq. C.3, exactly: expected reward with the concept allowed minus with it blocked."""
+    allowed = exact_expected_reward(model, policy_probs, start, horizon, time_weight, first_step)
+    blocked = exact_expected_reward(model, policy_probs, start, horizon, time_weight,
+                                    first_step, blocked_actions(model, realizes))
+    return allowed - blocked
+
+
+def random_search_importance(
+    model: MarkovChainModel,
+    policy_probs: np.ndarray,
+    state: State,
+    horizon: int,
+    time_weight: Callable[[int], float],
+    depth: int,
+    first_step: int = 1,
+) -> float:
+    """The 2021 baseline: how much expected reward the greedy plan loses at ``state`` when the
+    agent instead searches at random (uniform actions) for ``depth`` steps, then follows
+    its greedy policy again."""
+    greedy = np.zeros_like(policy_probs)
+    greedy[np.arange(len(greedy)), policy_probs.argmax(axis=1)] = 1.0
+    uniform = np.full_like(policy_probs, 1.0 / policy_probs.shape[1])
+    follow = exact_expected_reward(model, greedy, state, horizon, time_weight, first_step)
+    search = exact_expected_reward(model, greedy, state, horizon, time_weight, first_step,
+                                   lead_in=(uniform, depth))
+    return follow - search

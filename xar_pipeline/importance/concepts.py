@@ -1,0 +1,121 @@
+"""Action concepts (Sakai, Nagai & Abe 2023, Appendix B).
+
+An action concept is the change a step makes in the agent's *subjective* view,
+``δs = s_{t+1} - s_t`` (Eq. B.1), restricted to the features the policy relies on: feature
+``j`` is part of the concept when it changes and its importance exceeds ``alpha`` times the
+largest importance in ``s_t`` or in ``s_{t+1}`` (Eq. B.2). Importance is the magnitude of the
+kernel SHAP value (the ``shap`` package) of that feature for the policy's probability of the
+action it chose in that state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+import shap
+
+
+#: ``(feature, before, after)`` for each feature a concept is about
+Changes = tuple[tuple[str, float, float], ...]
+
+
+@dataclass(frozen=True)
+class ActionConcept:
+    """The features a step changed that matter to the policy, each ``(name, before, after)``."""
+
+    changes: Changes
+    name: str
+
+    def realized_by(self, before: np.ndarray, after: np.ndarray,
+                    feature_names: Sequence[str]) -> bool:
+        """Whether the step ``before -> after`` (subjective features) realizes this concept:
+        every feature of the concept goes from its ``before`` to its ``after`` value, whatever
+        the other features do. An empty concept is realized by no step."""
+        if not self.changes:
+            return False
+        return all(before[feature_names.index(n)] == b and after[feature_names.index(n)] == a
+                   for n, b, a in self.changes)
+
+    def to_dict(self) -> dict:
+        return {"name": self.name,
+                "changes": [{"feature": n, "before": b, "after": a} for n, b, a in self.changes]}
+
+
+def shap_importance(
+    policy_on_features: Callable[[np.ndarray], np.ndarray],
+    background: np.ndarray,
+    features: np.ndarray,
+    actions: Sequence[int],
+    nsamples: int | None = None,
+) -> np.ndarray:
+    """Kernel SHAP values of each feature for the probability of the chosen action.
+
+    Parameters
+    ----------
+    policy_on_features
+        Maps an ``(n, n_features)`` batch to ``(n, n_actions)`` action probabilities.
+    background
+        Reference rows SHAP fills absent features from (the states the agent visits).
+    features, actions
+        The states to explain, one row each, and the action chosen in each.
+    nsamples
+        Coalitions per explanation. The default, ``2**n_features``, enumerates every
+        coalition, which makes the values exact for the background and independent of
+        shap's sampling (shap reseeds numpy's global RNG; its state is restored here).
+
+    Returns
+    -------
+    ndarray of shape ``(n, n_features)``
+        Signed SHAP values; the concept uses their magnitudes.
+    """
+    features = np.atleast_2d(np.asarray(features, dtype=float))
+    n_features = features.shape[1]
+    nsamples = nsamples or 2 ** n_features
+    values = np.zeros_like(features)
+    saved = np.random.get_state()
+    try:
+        for action in sorted(set(int(a) for a in actions)):
+            rows = [i for i, a in enumerate(actions) if int(a) == action]
+            explainer = shap.KernelExplainer(
+                lambda x, action=action: policy_on_features(x)[:, action], background)
+            values[rows] = explainer.shap_values(features[rows], nsamples=nsamples, silent=True)
+    finally:
+        np.random.set_state(saved)
+    return values
+
+
+def action_concept(
+    before: np.ndarray,
+    after: np.ndarray,
+    importance_before: np.ndarray,
+    importance_after: np.ndarray,
+    feature_names: Sequence[str],
+    alpha: float,
+    namer: Callable[[Changes, dict, dict], str],
+    groups: Sequence[Sequence[str]] = (),
+) -> ActionConcept:
+    """Eq. B.2: the changed features important in ``s_t`` or ``s_{t+1}``.
+
+    ``importance_*`` are magnitudes (``|SHAP|``) per feature in each state. Features listed
+    together in ``groups`` (the two coordinates of one object's position) count as one
+    feature whose importance is the sum of theirs, as one cell of the egocentric view would:
+    a concept names a whole position. Features in no group stand alone.
+    ``namer(changes, before, after)`` gets the full feature values by name as well.
+    """
+    index = {n: i for i, n in enumerate(feature_names)}
+    grouped = {n for group in groups for n in group}
+    units = [tuple(g) for g in groups] + [(n,) for n in feature_names if n not in grouped]
+    weight_before = np.array([sum(importance_before[index[n]] for n in u) for u in units])
+    weight_after = np.array([sum(importance_after[index[n]] for n in u) for u in units])
+    important = ((weight_before > alpha * weight_before.max())
+                 | (weight_after > alpha * weight_after.max()))
+    chosen = {n for unit, keep in zip(units, important)
+              if keep and any(before[index[n]] != after[index[n]] for n in unit)
+              for n in unit}
+    changes = tuple((n, float(b), float(a)) for n, b, a in zip(feature_names, before, after)
+                    if n in chosen)
+    named_before = dict(zip(feature_names, map(float, before)))
+    named_after = dict(zip(feature_names, map(float, after)))
+    return ActionConcept(changes, namer(changes, named_before, named_after))
