@@ -279,12 +279,17 @@ def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
         log(f"warning: the policy found no way to the goal from {list(start)} in room "
             f"{room.layout_id}; no scenes (train longer)")
         return []
-    rewards = RewardModel(edge_reward=lambda data: float(data["terminated"]),
-                          time_weight=lambda t: 1.0 - 0.9 * t / env.max_steps,
-                          horizon=env.max_steps)
-    return explain_plan(steps, agent, KeyDoorView(room), world_model, ACTION_NAMES, rewards,
+    return explain_plan(steps, agent, KeyDoorView(room), world_model, ACTION_NAMES,
+                        scenario_rewards(env),
                         manifest.importance, seed,
                         monte_carlo=(lambda: make_env(manifest, [room]), KeyDoorDynamics(room)))
+
+
+def scenario_rewards(env: KeyDoorEnv) -> RewardModel:
+    """The key/door reward on world-model edges: 1 - 0.9 t / max_steps on reaching the goal."""
+    return RewardModel(edge_reward=lambda data: float(data["terminated"]),
+                       time_weight=lambda t: 1.0 - 0.9 * t / env.max_steps,
+                       horizon=env.max_steps)
 
 
 def render_start(manifest: Manifest, layout: KeyDoorLayout, path: Path) -> Path:

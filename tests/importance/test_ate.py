@@ -37,12 +37,17 @@ def test_expected_reward_of_the_toy_mdp_by_hand():
 
 def test_ate_of_the_toy_mdp_by_hand():
     # Blocking the step 0 -> 1 leaves only "b" in state 0: the goal is never reached.
-    realizes = lambda s, t: (s, t) == ((0,), (1,))  # noqa: E731
-    assert concept_importance(MODEL, POLICY, (0,), 3, lambda t: 1.0, realizes) == pytest.approx(
-        0.75)
+    def block(source, target):
+        starts = np.array([s == source for s in MODEL.states])
+        ends = np.array([s == target for s in MODEL.states])
+        return blocked_actions(MODEL, starts, ends)
+
+    assert block((0,), (1,)).tolist() == [[True, False], [False, False], [False, False]]
+    assert concept_importance(MODEL, POLICY, (0,), 3, lambda t: 1.0,
+                              block((0,), (1,))) == pytest.approx(0.75)
     # Blocking 1 -> 0, which the policy never takes, changes nothing.
-    never = lambda s, t: (s, t) == ((1,), (0,))  # noqa: E731
-    assert concept_importance(MODEL, POLICY, (0,), 3, lambda t: 1.0, never) == pytest.approx(0)
+    assert concept_importance(MODEL, POLICY, (0,), 3, lambda t: 1.0,
+                              block((1,), (0,))) == pytest.approx(0)
 
 
 def test_random_search_baseline_of_the_toy_mdp_by_hand():
@@ -80,7 +85,8 @@ def test_exact_importance_lies_in_the_monte_carlo_interval(tiny_layout, concept)
     weight = lambda t: 1 - 0.9 * t / 100  # noqa: E731
     start = tiny_layout.start_states()[0]
     exact = [exact_expected_reward(model, probs, start, 100, weight, blocked=b)
-             for b in (None, blocked_actions(model, realizes))]
+             for b in (None, blocked_actions(model, *concept.endpoints(
+                 view.features(model.states), view.feature_names)))]
     make_env = lambda: KeyDoorEnv(size=5, layouts=[tiny_layout], max_steps=100)  # noqa: E731
     for value, blocker in zip(exact, (None, realizes)):
         mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1, 2000, 0, blocker)

@@ -15,7 +15,9 @@ import numpy as np
 
 from xar_pipeline.importance.ate import (
     MarkovChainModel,
+    blocked_actions,
     concept_importance,
+    exact_expected_reward,
     monte_carlo_expected_reward,
     random_search_importance,
 )
@@ -69,8 +71,9 @@ def explain_plan(
 ) -> list[Scene]:
     """The scenes of ``plan`` (its first state is the query state, at episode step 0).
 
-    ``world_model`` is the model the exact importance is computed on; its states give SHAP
-    its background. ``monte_carlo`` = (make_env, dynamics) adds rollout estimates.
+    ``world_model`` is the model the exact importance is computed on; a seeded sample of its
+    states is SHAP's background. ``monte_carlo`` = (make_env, dynamics) adds rollout
+    estimates of the same importance, with 95% intervals.
     """
     rng = np.random.default_rng(seed)
     states = [t.state for t in plan] + [plan[-1].next_state]
@@ -88,28 +91,36 @@ def explain_plan(
     magnitudes = np.vstack([magnitudes, np.zeros(features.shape[1])])
 
     model = MarkovChainModel.from_world_model(world_model, action_names, rewards.edge_reward)
-    probs = policy.action_probs(view.observations(view.features(model.states)))
+    model_features = view.features(model.states)
+    probs = policy.action_probs(view.observations(model_features))
     start = states[0]
+    allowed = exact_expected_reward(model, probs, start, rewards.horizon, rewards.time_weight)
+    if monte_carlo is not None and config.monte_carlo_rollouts:
+        make_env, dynamics = monte_carlo
+        allowed_mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1,
+                                                 config.monte_carlo_rollouts,
+                                                 int(rng.integers(2**31)))
     scenes = []
     for t, transition in enumerate(plan):
         concept = action_concept(features[t], features[t + 1], magnitudes[t], magnitudes[t + 1],
                                  view.feature_names, config.alpha, view.name,
                                  view.feature_groups)
-        realizes = _realizer(concept, view)
+        starts, ends = concept.endpoints(model_features, view.feature_names)
         importance = concept_importance(model, probs, start, rewards.horizon,
-                                        rewards.time_weight, realizes)
+                                        rewards.time_weight, blocked_actions(model, starts, ends),
+                                        allowed_reward=allowed)
         baseline = random_search_importance(model, probs, transition.state,
                                             rewards.horizon - t, rewards.time_weight,
                                             config.baseline_depth, first_step=t + 1)
         estimate = None
         if monte_carlo is not None and config.monte_carlo_rollouts and concept.changes:
-            make_env, dynamics = monte_carlo
-            runs = [monte_carlo_expected_reward(make_env, policy, dynamics, start, 1,
-                                                config.monte_carlo_rollouts,
-                                                int(rng.integers(2**31)), blocker)
-                    for blocker in (None, realizes)]
-            half = np.hypot(runs[0].high - runs[0].mean, runs[1].high - runs[1].mean)
-            diff = runs[0].mean - runs[1].mean
+            blocked_mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1,
+                                                     config.monte_carlo_rollouts,
+                                                     int(rng.integers(2**31)),
+                                                     _realizer(concept, view))
+            # independent samples: the half-widths add in quadrature
+            half = np.hypot(allowed_mc.high - allowed_mc.mean, blocked_mc.high - blocked_mc.mean)
+            diff = allowed_mc.mean - blocked_mc.mean
             estimate = {"importance": diff, "low": diff - half, "high": diff + half,
                         "rollouts": config.monte_carlo_rollouts}
         scenes.append(Scene(step=t + 1, transition=transition, concept=concept.to_dict(),

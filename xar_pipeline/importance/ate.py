@@ -55,14 +55,14 @@ class MarkovChainModel:
         return cls(states, index, tuple(tuple(tuple(o) for o in row) for row in table))
 
 
-def blocked_actions(model: MarkovChainModel, realizes: Callable[[State, State], bool]
-                    ) -> np.ndarray:
-    """``(n_states, n_actions)`` mask of the actions some outcome of which realizes a concept."""
+def blocked_actions(model: MarkovChainModel, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """``(n_states, n_actions)`` mask of the actions that realize a concept: taken in a state
+    of ``starts``, some outcome of theirs is in ``ends`` (both boolean over model states)."""
     n_actions = len(model.outcomes[0]) if model.outcomes else 0
     mask = np.zeros((len(model.states), n_actions), dtype=bool)
-    for i, row in enumerate(model.outcomes):
-        for a, outcomes in enumerate(row):
-            mask[i, a] = any(realizes(model.states[i], model.states[j]) for j, *_ in outcomes)
+    for i in np.flatnonzero(starts):
+        for a, outcomes in enumerate(model.outcomes[i]):
+            mask[i, a] = any(ends[j] for j, *_ in outcomes)
     return mask
 
 
@@ -218,14 +218,17 @@ def concept_importance(
     start: State,
     horizon: int,
     time_weight: Callable[[int], float],
-    realizes: Callable[[State, State], bool],
+    blocked: np.ndarray,
     first_step: int = 1,
+    allowed_reward: float | None = None,
 ) -> float:
-    """Eq. C.3, exactly: expected reward with the concept allowed minus with it blocked."""
-    allowed = exact_expected_reward(model, policy_probs, start, horizon, time_weight, first_step)
-    blocked = exact_expected_reward(model, policy_probs, start, horizon, time_weight,
-                                    first_step, blocked_actions(model, realizes))
-    return allowed - blocked
+    """Eq. C.3, exactly: expected reward with the concept allowed minus with its ``blocked``
+    actions removed. ``allowed_reward`` reuses the first term when it is already known."""
+    if allowed_reward is None:
+        allowed_reward = exact_expected_reward(model, policy_probs, start, horizon, time_weight,
+                                               first_step)
+    return allowed_reward - exact_expected_reward(model, policy_probs, start, horizon,
+                                                  time_weight, first_step, blocked)
 
 
 def random_search_importance(

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-import shap
 
 
 #: ``(feature, before, after)`` for each feature a concept is about
@@ -37,6 +36,18 @@ class ActionConcept:
             return False
         return all(before[feature_names.index(n)] == b and after[feature_names.index(n)] == a
                    for n, b, a in self.changes)
+
+    def endpoints(self, features: np.ndarray, feature_names: Sequence[str]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """For rows of subjective features, which can start a step realizing this concept
+        and which can end one: ``realized_by(x, y)`` is ``starts[x] and ends[y]``."""
+        if not self.changes:
+            none = np.zeros(len(features), dtype=bool)
+            return none, none
+        columns = [feature_names.index(n) for n, _, _ in self.changes]
+        starts = (features[:, columns] == [b for _, b, _ in self.changes]).all(axis=1)
+        ends = (features[:, columns] == [a for _, _, a in self.changes]).all(axis=1)
+        return starts, ends
 
     def to_dict(self) -> dict:
         return {"name": self.name,
@@ -70,6 +81,8 @@ def shap_importance(
     ndarray of shape ``(n, n_features)``
         Signed SHAP values; the concept uses their magnitudes.
     """
+    import shap  # here, not at the top: it takes seconds to import, and manifests need none
+
     features = np.atleast_2d(np.asarray(features, dtype=float))
     n_features = features.shape[1]
     nsamples = nsamples or 2 ** n_features
