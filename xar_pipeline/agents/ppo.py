@@ -37,7 +37,7 @@ class PPOConfig:
     gamma: float = field(default=0.99, metadata={"min": 0.0, "max": 1.0})
     gae_lambda: float = field(default=0.95, metadata={"min": 0.0, "max": 1.0})
     clip_range: float = field(default=0.2, metadata={"min": 0.0})
-    ent_coef: float = field(default=0.01, metadata={"min": 0.0})
+    ent_coef: float = field(default=0.03, metadata={"min": 0.0})
     net_arch: tuple[int, ...] = (128, 128)
 
 
