@@ -21,5 +21,13 @@ world_model:
 scenarios:
   - id: key-left-door-middle
     layout: {keys: [[1, 4]], door: [3, 2], agent: [1, 1, 0]}
+    user_model:             # the user believes the door is lower in the wall; the query says so
+      family: door
+      true_layout: {keys: [[1, 4]], door: [3, 4]}
+      queries: ["why not open at (2,4) facing east with the key?"]
   - id: key-top-door-low
     layout: {keys: [[2, 1]], door: [4, 4], agent: [1, 3, 3]}
+    user_model:             # the user believes the key is elsewhere; these queries fit many rooms
+      family: key
+      true_layout: {keys: [[3, 5]], door: [4, 4]}
+      queries: ["why not forward at (1,3) facing south?", "why not right at (1,5) facing south?"]

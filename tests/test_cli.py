@@ -30,7 +30,11 @@ def test_run_writes_the_run_folder(tiny_run):
                 "scenarios"):
         assert key in results
     assert set(results["policy"]) >= {"success_rate", "mean_return", "n_episodes"}
-    assert set(results["timings"]) == {"train", "evaluate", "world_models", "importance"}
+    assert set(results["timings"]) == {"train", "evaluate", "world_models", "user_model",
+                                       "importance"}
+    user = results["scenarios"][0]["user_model"]
+    assert user["true"] == {"size": 5, "keys": [[1, 1]], "door": [2, 1]}
+    assert set(user) >= {"estimated", "true", "correct", "and_search"}
     scenes = results["scenarios"][0]["scenes"]
     assert scenes and scenes[0]["step"] == 1
     assert set(scenes[0]) >= {"step", "state", "action", "next_state", "concept", "importance",
@@ -89,6 +93,10 @@ def test_validate_accepts_a_good_manifest(tmp_path):
 
 @pytest.mark.parametrize("overrides, message", [
     ({"env": {"size": 5, "observaton": "symbolic"}}, "env.observaton: unknown key"),
+    ({"scenarios": [{"id": "a", "layout": {"keys": [[1, 1]], "door": [2, 2]}, "user_model": {
+        "family": "door", "true_layout": {"keys": [[1, 1]], "door": [2, 1]},
+        "queries": ["why not fly at (1,2) facing north?"]}}]},
+     "scenarios[0].user_model.queries[0]: query action 'fly' does not exist"),
     ({"scenarios": [{"id": "a", "layout": {"keys": [[2, 1]], "door": [2, 2]}}]},
      "scenarios[0].layout.keys[0]: got [2, 1]"),
 ])

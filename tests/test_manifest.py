@@ -52,6 +52,21 @@ def test_impossible_layouts_are_manifest_errors(layout, message):
         parse_manifest({"name": "t", "scenarios": [{"id": "s", "layout": layout}]})
 
 
+def test_user_model_true_layout_must_be_a_candidate():
+    scenario = {**SCENARIO, "user_model": {"family": "door",
+                                           "true_layout": {"keys": [[2, 2]], "door": [3, 2]}}}
+    with pytest.raises(ManifestError, match=r"scenarios\[0\]\.user_model\.true_layout: keys "
+                                            r"\[\[2, 2\]\], door \[3, 2\] is not a candidate "
+                                            "of family 'door'"):
+        parse_manifest({"name": "t", "scenarios": [scenario]})
+
+
+def test_importance_needs_the_symbolic_observation():
+    with pytest.raises(ManifestError, match="importance: needs env.observation 'symbolic'"):
+        parse_manifest(manifest(env={"observation": "egocentric"}))
+    assert parse_manifest(manifest(env={"observation": "egocentric"}, importance=None))
+
+
 def test_missing_file_and_bad_yaml(tmp_path):
     with pytest.raises(ManifestError, match="no such manifest file"):
         load_manifest(tmp_path / "absent.yaml")

@@ -10,7 +10,11 @@ TINY = {
                  "n_envs": 2, "n_steps": 256, "batch_size": 64, "eval_episodes": 10},
     "world_model": {"min_transitions": 600, "max_exploration_episodes": 5},
     "importance": {"background": 8, "monte_carlo_rollouts": 10},
-    "scenarios": [{"id": "a", "layout": {"keys": [[1, 1]], "door": [2, 2], "agent": [1, 3, 3]}}],
+    "user_model": {"dimensions": 8, "epochs": 20},
+    "scenarios": [{"id": "a", "layout": {"keys": [[1, 1]], "door": [2, 2], "agent": [1, 3, 3]},
+                   "user_model": {"family": "door", "true_layout": {"keys": [[1, 1]],
+                                                                    "door": [2, 1]},
+                                  "queries": ["why not right at (1,1) facing north with the key?"]}}],
 }
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from xar_pipeline.errors import XarError
@@ -26,6 +27,12 @@ def main(argv: list[str] | None = None) -> int:
     compare.add_argument("first")
     compare.add_argument("second")
     args = parser.parse_args(argv)
+    if args.command == "run" and os.environ.get("PYTHONHASHSEED") != "0":
+        # Graph2Vec (gensim) seeds its vectors with Python's hash(): fix it, or the same
+        # manifest and seed would embed differently in every process.
+        os.execve(sys.executable, [sys.executable, "-m", "xar_pipeline.cli",
+                                   *(sys.argv[1:] if argv is None else argv)],
+                  {**os.environ, "PYTHONHASHSEED": "0"})
     try:
         return COMMANDS[args.command](args)
     except XarError as exc:

@@ -20,8 +20,9 @@ import yaml
 
 from xar_pipeline.agents.ppo import PPOConfig
 from xar_pipeline.envs.keydoor import OBSERVATION_MODES, KeyDoorLayout
-from xar_pipeline.errors import ManifestError
+from xar_pipeline.errors import ManifestError, QueryError
 from xar_pipeline.importance import ImportanceConfig
+from xar_pipeline.user_model import FAMILIES, UserModelConfig, candidate_layouts, parse_query
 
 
 @dataclass(frozen=True)
@@ -54,9 +55,17 @@ class LayoutConfig:
 
 
 @dataclass(frozen=True)
+class UserQueriesConfig:
+    family: str = field(metadata={"choices": FAMILIES})
+    true_layout: LayoutConfig
+    queries: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class ScenarioConfig:
     id: str
     layout: LayoutConfig
+    user_model: UserQueriesConfig | None = None
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,7 @@ class Manifest:
     training: TrainingConfig = TrainingConfig()
     world_model: WorldModelConfig = WorldModelConfig()
     importance: ImportanceConfig | None = ImportanceConfig()
+    user_model: UserModelConfig = UserModelConfig()
     scenarios: tuple[ScenarioConfig, ...] = ()
 
     def layout(self, scenario: ScenarioConfig) -> KeyDoorLayout:
@@ -107,7 +117,26 @@ def parse_manifest(data: Any, source: str = "manifest") -> Manifest:
         for fld, message in manifest.layout(scenario).problems():
             where = "env.size" if fld == "size" else f"scenarios[{i}].layout.{fld}"
             raise ManifestError(f"{source}: {where}: {message}")
+        if scenario.user_model is not None:
+            _check_user_queries(manifest, scenario, f"{source}: scenarios[{i}].user_model")
     return manifest
+
+
+def _check_user_queries(manifest: "Manifest", scenario: "ScenarioConfig", where: str) -> None:
+    """The true layout must be one of the family's candidates; every query must parse."""
+    layout, queries = manifest.layout(scenario), scenario.user_model
+    room = KeyDoorLayout(layout.size, layout.keys, layout.door)
+    true = KeyDoorLayout(layout.size, queries.true_layout.keys, queries.true_layout.door)
+    candidates = {(c.keys, c.door) for c in candidate_layouts(room, queries.family)}
+    if (true.keys, true.door) not in candidates:
+        raise ManifestError(f"{where}.true_layout: keys {[list(k) for k in true.keys]}, door "
+                            f"{list(true.door)} is not a candidate of family "
+                            f"{queries.family!r} for this room")
+    for j, text in enumerate(queries.queries):
+        try:
+            parse_query(text, room)
+        except QueryError as exc:
+            raise ManifestError(f"{where}.queries[{j}]: {exc}") from None
 
 
 # -- the converter: one function for every section ---------------------------------------------

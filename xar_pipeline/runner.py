@@ -7,9 +7,11 @@
    and greedily);
 4. for every scenario layout, build the learned world model (training experience, topped up
    by exploration) and the ideal one (breadth-first search), save both, and compare them;
-5. for every scenario, plan from its query state to the goal and find each step's action
+5. for every scenario with user queries, estimate the user's world model (Graph2Vec + CAV)
+   and the AND-search baseline's guess;
+6. for every scenario, plan from its query state to the goal and find each step's action
    concept and importance (and the 2021 baseline's);
-6. write ``results.json``.
+7. write ``results.json``.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from xar_pipeline.errors import RunFolderError
 from xar_pipeline.importance import RewardModel, explain_plan
 from xar_pipeline.manifest import Manifest
 from xar_pipeline.types import Scene
+from xar_pipeline.user_model import estimate_from_queries, parse_query
 from xar_pipeline.world_model import (
     ExperienceRecorder,
     build_world_model,
@@ -73,8 +76,8 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
     """Run every stage of ``manifest`` and write the run folder ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    train_seed, check_seed, eval_seed, explore_seed, importance_seed = (
-        int(s.generate_state(1)[0]) for s in np.random.SeedSequence(manifest.seed).spawn(5))
+    train_seed, check_seed, eval_seed, explore_seed, importance_seed, user_model_seed = (
+        int(s.generate_state(1)[0]) for s in np.random.SeedSequence(manifest.seed).spawn(6))
     timings: dict[str, float] = {}
 
     # 1. Layouts: scenario rooms are always trained on (their learned world models come from
@@ -108,11 +111,12 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
     # 4. World models of each scenario room: learned and ideal, saved and compared.
     started = time.perf_counter()
     recorder = ExperienceRecorder(make_env(manifest, list(scenario_rooms.values())), experience)
-    world_models, ideal_models = {}, {}
+    world_models, learned_models, ideal_models = {}, {}, {}
     for room_id, room in sorted(scenario_rooms.items()):
         episodes = explore(recorder, agent, room, manifest.world_model.min_transitions,
                            manifest.world_model.max_exploration_episodes, explore_seed)
-        learned = build_world_model(experience.get(room_id, {}), state_label=state_label)
+        learned = learned_models[room_id] = build_world_model(experience.get(room_id, {}),
+                                                              state_label=state_label)
         ideal = ideal_models[room_id] = enumerate_world_model(KeyDoorDynamics(room),
                                                               state_label=state_label)
         differences = compare_world_models(learned, ideal)
@@ -130,7 +134,13 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
         }
     timings["world_models"] = time.perf_counter() - started
 
-    # 5. Importance: the scenes of the agent's plan from each scenario's query state to the
+    # 5. The user's world model, for scenarios with queries: Graph2Vec + CAV, and AND-search.
+    started = time.perf_counter()
+    user_models = {s.id: user_model_result(manifest, s, learned_models, user_model_seed)
+                   for s in manifest.scenarios if s.user_model is not None}
+    timings["user_model"] = time.perf_counter() - started
+
+    # 6. Importance: the scenes of the agent's plan from each scenario's query state to the
     #    goal, with their action concepts, importance and the 2021 baseline.
     started = time.perf_counter()
     scenes = {sid: scenario_scenes(manifest, agent, layout,
@@ -142,7 +152,7 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
     start_images = {sid: render_start(manifest, layout, out / "panels" / f"{sid}_start.png")
                     for sid, layout in scenario_layouts.items()}
 
-    # 6. results.json, in the keys of the run-folder contract.
+    # 7. results.json, in the keys of the run-folder contract.
     results = {
         "xar_version": __version__,
         "seed": manifest.seed,
@@ -165,6 +175,7 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
         "scenarios": [{"id": sid, "layout_id": room_of(layout).layout_id,
                        "layout": layout.to_dict(),
                        "start_image": str(start_images[sid].relative_to(out)),
+                       **({"user_model": user_models[sid]} if sid in user_models else {}),
                        **({"scenes": [scene.to_dict() for scene in scenes[sid]]}
                           if sid in scenes else {})}
                       for sid, layout in scenario_layouts.items()],
@@ -261,6 +272,29 @@ def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, che
     log = {"timesteps": agent.timesteps, "checks": checks,
            "seconds": time.perf_counter() - started, "seconds_checking": seconds_checking}
     return agent, merge_experience(r.experience for r in recorders), log
+
+
+def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: int) -> dict:
+    """Stage 2 for one scenario: which candidate room the user holds, by CAV and AND-search."""
+    layout, spec = manifest.layout(scenario), scenario.user_model
+    room = room_of(layout)
+    queries = [parse_query(text, room) for text in spec.queries]
+    estimate = estimate_from_queries(room, learned_models[room.layout_id], spec.family, queries,
+                                     manifest.user_model, seed)
+    true = KeyDoorLayout(room.size, spec.true_layout.keys, spec.true_layout.door)
+
+    def describe(index):
+        return None if index is None else room_of(estimate.candidates[index]).to_dict()
+
+    def is_true(index):
+        return index is not None and room_of(estimate.candidates[index]) == true
+
+    return {"estimated": describe(estimate.estimated), "true": true.to_dict(),
+            "correct": is_true(estimate.estimated), "family": spec.family,
+            "n_candidates": len(estimate.candidates),
+            "queries": [q.to_dict() for q in queries],
+            "and_search": {"estimated": describe(estimate.and_search),
+                           "correct": is_true(estimate.and_search)}}
 
 
 def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,

@@ -161,9 +161,11 @@ def monte_carlo_expected_reward(
     n_rollouts: int,
     seed: int,
     realizes: Callable[[State, State], bool] | None = None,
+    reward_bound: float = 1.0,
 ) -> MonteCarloEstimate:
     """E[r] from ``start`` by ``n_rollouts`` rollouts of the policy in the real environment,
-    with a 95% normal confidence interval.
+    with a 95% confidence interval: normal, or, when every rollout returned the same, as wide
+    as the rule of three allows for returns in ``[0, reward_bound]``.
 
     The env must offer ``set_state(state)``, ``observe(state)``, ``state`` and
     ``step_count`` (the key/door env does); rollouts run side by side so that the policy is
@@ -208,8 +210,12 @@ def monte_carlo_expected_reward(
                 still.append(i)
         running = still
     mean = float(returns.mean())
-    half = 1.96 * float(returns.std(ddof=1)) / np.sqrt(len(returns)) if len(returns) > 1 else 0
-    return MonteCarloEstimate(mean, mean - half, mean + half, len(returns))
+    half = 1.96 * float(returns.std(ddof=1)) / np.sqrt(n_rollouts) if n_rollouts > 1 else 0.0
+    # All rollouts alike (typically: none succeeded) gives the normal interval no width; an
+    # event rarer than that still fits: the rule of three bounds its rate by 3 / n.
+    if half == 0.0:
+        half = 3.0 * reward_bound / n_rollouts
+    return MonteCarloEstimate(mean, mean - half, mean + half, n_rollouts)
 
 
 def concept_importance(

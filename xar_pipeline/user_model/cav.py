@@ -1,0 +1,134 @@
+"""Queries, the concept they express, and its concept activation vector (TCAV style).
+
+A query says "action a should be chosen in state s" (§IV-B step 2). Its concept: the
+candidate world models in which ``a`` is an optimal first action at ``s`` (by planning on that
+candidate), against those in which it is not. The CAV is the unit normal of a linear
+classifier separating the two groups in the embedding space.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.linear_model import LogisticRegression
+
+from xar_pipeline.envs.keydoor import (
+    ACTION_NAMES,
+    DIRECTION_NAMES,
+    KeyDoorDynamics,
+    KeyDoorLayout,
+    cell_at,
+    transition,
+)
+from xar_pipeline.errors import QueryError
+from xar_pipeline.types import State
+from xar_pipeline.world_model import enumerate_world_model
+
+
+@dataclass(frozen=True)
+class Query:
+    """"``action`` should be chosen in ``state``"."""
+
+    state: State
+    action: str
+
+    def to_dict(self) -> dict:
+        return {"state": list(self.state), "action": self.action}
+
+
+_TEXT = re.compile(
+    r"^\s*(?:why\s+not\s+)?(?P<action>\w+)\s+at\s+\(\s*(?P<x>-?\d+)\s*,\s*(?P<y>-?\d+)\s*\)"
+    r"(?:\s+facing\s+(?P<dir>\w+))?(?P<rest>.*?)\??\s*$", re.IGNORECASE)
+
+
+def parse_query(text: str, layout: KeyDoorLayout) -> Query:
+    """Read a short text query, e.g. ``"why not left at (1,3) facing east?"``.
+
+    Optional words: ``with the key`` (key 1 held), ``door open``. The query is checked against
+    ``layout`` (:func:`check_query`).
+    """
+    match = _TEXT.match(text)
+    if not match:
+        raise QueryError(f"query {text!r}: expected e.g. 'why not left at (1,3) facing east?' "
+                         f"(actions: {', '.join(ACTION_NAMES)}; directions: "
+                         f"{', '.join(DIRECTION_NAMES)})")
+    direction = (match["dir"] or "east").lower()
+    if direction not in DIRECTION_NAMES:
+        raise QueryError(f"query {text!r}: direction {direction!r} is not one of "
+                         f"{', '.join(DIRECTION_NAMES)}")
+    rest = match["rest"].lower()
+    state = (int(match["x"]), int(match["y"]), DIRECTION_NAMES.index(direction),
+             1 if "with the key" in rest else 0, 1 if "door open" in rest else 0)
+    return check_query(Query(state, match["action"].lower()), layout)
+
+
+def check_query(query: Query, layout: KeyDoorLayout) -> Query:
+    """Return ``query`` or raise :class:`QueryError` naming what is wrong with it."""
+    if query.action not in ACTION_NAMES:
+        raise QueryError(f"query action {query.action!r} does not exist; allowed: "
+                         f"{', '.join(ACTION_NAMES)}")
+    x, y, d, key_taken, door_open = query.state
+    if not (0 <= x < layout.size and 0 <= y < layout.size):
+        raise QueryError(f"query state ({x},{y}) is off the {layout.size}x{layout.size} grid")
+    where = cell_at(layout, query.state, x, y)
+    if where in ("wall", "door", "key", "goal"):
+        raise QueryError(f"query state ({x},{y}) is on a {where} cell; the agent can stand on "
+                         "free floor only (or in the open door)")
+    if d not in range(4) or key_taken not in range(len(layout.keys) + 1) or door_open not in (0, 1):
+        raise QueryError(f"query state {list(query.state)} is not a state of this room")
+    return query
+
+
+def optimal_first_actions(layout: KeyDoorLayout, state: State) -> set[str]:
+    """The actions that start a shortest way to the goal from ``state`` in ``layout``;
+    empty if ``state`` is not a state of that layout or the goal cannot be reached."""
+    distance = _distances_to_goal(layout)
+    if state not in distance:
+        return set()
+    best = {}
+    for a, name in enumerate(ACTION_NAMES):
+        nxt, reached = transition(layout, state, a)
+        best[name] = 1 if reached else 1 + distance.get(nxt, np.inf)
+    shortest = min(best.values())
+    return {name for name, steps in best.items() if steps == shortest and np.isfinite(steps)}
+
+
+_DISTANCES: dict[KeyDoorLayout, dict[State, int]] = {}
+
+
+def _distances_to_goal(layout: KeyDoorLayout) -> dict[State, int]:
+    """Steps to the goal from every state of ``layout`` (reverse breadth-first search)."""
+    if layout not in _DISTANCES:
+        room = KeyDoorLayout(layout.size, layout.keys, layout.door)
+        graph = enumerate_world_model(KeyDoorDynamics(room))
+        goals = [s for s, t, data in graph.edges(data=True) if data["terminated"]]
+        distance = {s: 1 for s in goals}
+        frontier = deque(goals)
+        while frontier:
+            s = frontier.popleft()
+            for p in graph.predecessors(s):
+                if p not in distance:
+                    distance[p] = distance[s] + 1
+                    frontier.append(p)
+        _DISTANCES[layout] = distance
+    return _DISTANCES[layout]
+
+
+def query_labels(candidates: list[KeyDoorLayout], query: Query) -> np.ndarray:
+    """For each candidate, whether the query's action is optimal at its state there."""
+    return np.array([query.action in optimal_first_actions(c, query.state) for c in candidates])
+
+
+def concept_activation_vector(embeddings: np.ndarray, labels: np.ndarray,
+                              seed: int = 0) -> np.ndarray:
+    """Unit normal of a logistic-regression boundary between candidates with and without the
+    concept, pointing toward those with it. All alike: no direction (zeros)."""
+    if labels.all() or not labels.any():
+        return np.zeros(embeddings.shape[1])
+    classifier = LogisticRegression(C=1.0, max_iter=1000, random_state=seed)
+    classifier.fit(embeddings, labels.astype(int))
+    normal = classifier.coef_[0]
+    return normal / np.linalg.norm(normal)

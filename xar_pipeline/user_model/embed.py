@@ -1,0 +1,78 @@
+"""Graph2Vec (karateclub) embeddings of world models.
+
+Each state becomes a node labelled with what it means to the agent: whether it holds a key,
+whether the door is open, and what lies in the cell ahead. Weisfeiler-Lehman relabelling then
+folds in the neighbourhood, so layouts whose transition structure differs embed apart.
+"""
+
+from __future__ import annotations
+
+import random
+import warnings
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import networkx as nx
+import numpy as np
+
+from xar_pipeline.envs.keydoor import DIRECTION_VECTORS, KeyDoorLayout, cell_at
+from xar_pipeline.types import State, WorldModel
+
+
+def keydoor_state_label(layout: KeyDoorLayout) -> Callable[[State], str]:
+    """``"key1 door0 ahead:door"``: what a state of ``layout`` means to the agent."""
+    def label(state: State) -> str:
+        x, y, d, key_taken, door_open = state
+        dx, dy = DIRECTION_VECTORS[d]
+        ahead = cell_at(layout, state, x + dx, y + dy)
+        return f"key{int(bool(key_taken))} door{door_open} ahead:{ahead}"
+    return label
+
+
+def labelled_graph(world_model: WorldModel, label: Callable[[State], str]) -> nx.DiGraph:
+    """The world model as karateclub wants it: a simple directed graph on nodes ``0..n-1``
+    (states in sorted order) with each node's label in the attribute ``feature``."""
+    states = sorted(world_model.nodes)
+    index = {s: i for i, s in enumerate(states)}
+    graph = nx.DiGraph()
+    graph.add_nodes_from((i, {"feature": label(s)}) for i, s in enumerate(states))
+    graph.add_edges_from((index[s], index[t]) for s, t in world_model.edges() if s != t)
+    return graph
+
+
+@dataclass
+class WorldModelEmbedder:
+    """Graph2Vec over labelled world models (hyperparameters here, work in :meth:`fit`).
+
+    Reproducible for a given ``seed`` when Python's hash seed is fixed (``PYTHONHASHSEED``;
+    the Makefile and the ``xar`` command set it): gensim seeds word vectors by hashing them.
+    karateclub reseeds numpy's and ``random``'s global generators; their state is restored.
+    """
+
+    dimensions: int = 32
+    wl_iterations: int = 2
+    epochs: int = 100
+    seed: int = 0
+    _embedding: np.ndarray | None = field(default=None, init=False, repr=False)
+
+    def fit(self, graphs: Sequence[nx.DiGraph]) -> "WorldModelEmbedder":
+        from karateclub import Graph2Vec  # imports gensim: slow, and only this stage needs it
+
+        model = Graph2Vec(wl_iterations=self.wl_iterations, attributed=True,
+                          dimensions=self.dimensions, workers=1, epochs=self.epochs,
+                          min_count=1, seed=self.seed)
+        numpy_state, random_state = np.random.get_state(), random.getstate()
+        try:
+            with warnings.catch_warnings():  # karateclub reads gensim's renamed `docvecs`
+                warnings.simplefilter("ignore", DeprecationWarning)
+                model.fit([g.copy() for g in graphs])  # karateclub adds self-loops in place
+        finally:
+            np.random.set_state(numpy_state)
+            random.setstate(random_state)
+        self._embedding = model.get_embedding()
+        return self
+
+    def get_embedding(self) -> np.ndarray:
+        if self._embedding is None:
+            raise RuntimeError("call fit() first")
+        return self._embedding
