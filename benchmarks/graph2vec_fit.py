@@ -9,17 +9,15 @@ the first 100 and all 1000 are fitted with the stage's default settings.
 
 import time
 
-from xar_pipeline.envs.keydoor import KeyDoorDynamics, all_layouts
-from xar_pipeline.user_model import UserModelConfig
-from xar_pipeline.user_model.embed import WorldModelEmbedder, keydoor_state_label, labelled_graph
-from xar_pipeline.world_model import enumerate_world_model
+from xar_pipeline.envs.keydoor import all_layouts
+from xar_pipeline.user_model import UserModelConfig, candidate_graphs
+from xar_pipeline.user_model.embed import WorldModelEmbedder
 
 
 def main() -> None:
     layouts = all_layouts(8) + all_layouts(9)
     started = time.perf_counter()
-    graphs = [labelled_graph(enumerate_world_model(KeyDoorDynamics(l)), keydoor_state_label(l))
-              for l in layouts[:1000]]
+    graphs = candidate_graphs(layouts[:1000])
     sizes = [g.number_of_nodes() for g in graphs]
     print(f"built {len(graphs)} labelled world models ({min(sizes)}-{max(sizes)} states) in "
           f"{time.perf_counter() - started:.1f} s")

@@ -30,7 +30,7 @@ from xar_pipeline.importance.ate import (
 )
 from xar_pipeline.importance.concepts import ActionConcept, shap_importance
 from xar_pipeline.manifest import parse_manifest
-from xar_pipeline.runner import make_env, room_of, scenario_rewards
+from xar_pipeline.runner import make_env, scenario_rewards
 from xar_pipeline.world_model import enumerate_world_model
 
 
@@ -44,7 +44,7 @@ def main() -> None:
     manifest = parse_manifest(json.loads((run / "results.json").read_text())["manifest"])
     agent = PPOAgent.load(run / "policy.zip")
     layout = manifest.layout(manifest.scenarios[0])
-    room = room_of(layout)
+    room = layout.room
     view, dynamics = KeyDoorView(room), KeyDoorDynamics(room)
     world_model = enumerate_world_model(dynamics)
     rewards = scenario_rewards(make_env(manifest, [room]))

@@ -17,7 +17,7 @@ import torch
 
 from xar_pipeline.agents import PPOAgent, evaluate_policy, make_vec_env
 from xar_pipeline.manifest import load_manifest
-from xar_pipeline.runner import make_env, room_of, split_layouts
+from xar_pipeline.runner import make_env, split_layouts
 
 TARGET = 0.95
 MODES = {"sampling": False, "greedy": True}  # mode -> evaluate_policy's deterministic
@@ -35,7 +35,7 @@ def main() -> None:
     manifest = load_manifest(args.manifest)
     cfg = manifest.training
     for seed in args.seeds:
-        rooms = {room_of(manifest.layout(s)).layout_id: room_of(manifest.layout(s))
+        rooms = {manifest.layout(s).room.layout_id: manifest.layout(s).room
                  for s in manifest.scenarios}
         train_layouts, held_out = split_layouts(manifest, rooms, seed)
         vec = make_vec_env(lambda i: make_env(manifest, train_layouts), cfg.n_envs, seed)

@@ -13,25 +13,23 @@ import argparse
 
 import numpy as np
 
-from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics, KeyDoorLayout
-from xar_pipeline.user_model.baselines import and_search
-from xar_pipeline.user_model.candidates import FAMILIES, candidate_layouts
+from xar_pipeline.envs.keydoor import KeyDoorLayout
+from xar_pipeline.user_model import FAMILIES, and_search, candidate_graphs, candidate_layouts
 from xar_pipeline.user_model.cav import (
     Query,
-    _distances_to_goal,
+    distances_to_goal,
     concept_activation_vector,
     optimal_first_actions,
     query_labels,
 )
-from xar_pipeline.user_model.embed import WorldModelEmbedder, keydoor_state_label, labelled_graph
+from xar_pipeline.user_model.embed import WorldModelEmbedder
 from xar_pipeline.user_model.estimate import estimate_user_model
-from xar_pipeline.world_model import enumerate_world_model
 
 ROOMS = (KeyDoorLayout(7, ((1, 4),), (3, 2)), KeyDoorLayout(7, ((2, 1),), (4, 4)))
 
 
 def discriminating_queries(true: KeyDoorLayout, own: KeyDoorLayout) -> list[Query]:
-    states = sorted(set(_distances_to_goal(true)) & set(_distances_to_goal(own)))
+    states = sorted(set(distances_to_goal(true)) & set(distances_to_goal(own)))
     return [Query(s, a) for s in states for a in sorted(optimal_first_actions(true, s))
             if a not in optimal_first_actions(own, s)]
 
@@ -41,17 +39,15 @@ def main() -> None:
     parser.add_argument("--draws", type=int, default=10)
     parser.add_argument("--max-queries", type=int, default=3)
     args = parser.parse_args()
-    print("| family | room | k queries | CAV accuracy | AND-search accuracy | AND-search 'none left' |")
+    print("| family | room | candidates | k queries | CAV accuracy | AND-search accuracy |")
     print("|---|---|---|---|---|---|")
     for family in FAMILIES:
         for room in ROOMS:
             candidates = candidate_layouts(room, family)
-            graphs = [labelled_graph(enumerate_world_model(KeyDoorDynamics(
-                KeyDoorLayout(c.size, c.keys, c.door))), keydoor_state_label(c)) for c in candidates]
-            embeddings = WorldModelEmbedder().fit(graphs).get_embedding()
+            embeddings = WorldModelEmbedder().fit(candidate_graphs(candidates)).get_embedding()
             rng = np.random.default_rng(0)
             for k in range(1, args.max_queries + 1):
-                cav_hits, and_hits, and_none, trials = 0, 0, 0, 0
+                cav_hits, and_hits, trials = 0, 0, 0
                 for true_index in range(1, len(candidates)):
                     pool = discriminating_queries(candidates[true_index], room)
                     for _ in range(args.draws):
@@ -60,13 +56,11 @@ def main() -> None:
                         labels = [query_labels(candidates, q) for q in picked]
                         cavs = [concept_activation_vector(embeddings, l) for l in labels]
                         cav_hits += estimate_user_model(embeddings[0], embeddings, cavs) == true_index
-                        guess = and_search(labels, rng)
-                        and_hits += guess == true_index
-                        and_none += guess is None
+                        # the true model satisfies every query, so AND-search never comes up empty
+                        and_hits += and_search(labels, rng) == true_index
                         trials += 1
-                name = room.layout_id
-                print(f"| {family} | {name} | {k} | {cav_hits / trials:.2f} | "
-                      f"{and_hits / trials:.2f} | {and_none / trials:.2f} |")
+                print(f"| {family} | {room.layout_id} | {len(candidates)} | {k} | "
+                      f"{cav_hits / trials:.2f} | {and_hits / trials:.2f} |")
 
 
 if __name__ == "__main__":

@@ -125,7 +125,7 @@ def parse_manifest(data: Any, source: str = "manifest") -> Manifest:
 def _check_user_queries(manifest: "Manifest", scenario: "ScenarioConfig", where: str) -> None:
     """The true layout must be one of the family's candidates; every query must parse."""
     layout, queries = manifest.layout(scenario), scenario.user_model
-    room = KeyDoorLayout(layout.size, layout.keys, layout.door)
+    room = layout.room
     true = KeyDoorLayout(layout.size, queries.true_layout.keys, queries.true_layout.door)
     candidates = {(c.keys, c.door) for c in candidate_layouts(room, queries.family)}
     if (true.keys, true.door) not in candidates:

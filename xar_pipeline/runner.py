@@ -83,7 +83,7 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
     # 1. Layouts: scenario rooms are always trained on (their learned world models come from
     #    that experience); a fixed share of the others is held out for evaluation.
     scenario_layouts = {s.id: manifest.layout(s) for s in manifest.scenarios}
-    scenario_rooms = {room_of(l).layout_id: room_of(l) for l in scenario_layouts.values()}
+    scenario_rooms = {l.room.layout_id: l.room for l in scenario_layouts.values()}
     train_layouts, held_out = split_layouts(manifest, scenario_rooms, manifest.seed)
 
     # 2. Training, or the finished training already in the run folder.
@@ -144,7 +144,7 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
     #    goal, with their action concepts, importance and the 2021 baseline.
     started = time.perf_counter()
     scenes = {sid: scenario_scenes(manifest, agent, layout,
-                                   ideal_models[room_of(layout).layout_id], importance_seed, log)
+                                   ideal_models[layout.room.layout_id], importance_seed, log)
               for sid, layout in scenario_layouts.items()} if manifest.importance else {}
     timings["importance"] = time.perf_counter() - started
 
@@ -172,7 +172,7 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
             "path": POLICY_FILE,
         },
         "world_models": world_models,
-        "scenarios": [{"id": sid, "layout_id": room_of(layout).layout_id,
+        "scenarios": [{"id": sid, "layout_id": layout.room.layout_id,
                        "layout": layout.to_dict(),
                        "start_image": str(start_images[sid].relative_to(out)),
                        **({"user_model": user_models[sid]} if sid in user_models else {}),
@@ -185,11 +185,6 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
 
 
 # -- the steps, in the order the runner calls them ---------------------------------------------
-
-def room_of(layout: KeyDoorLayout) -> KeyDoorLayout:
-    """The room of a layout: the same keys and door, any agent start."""
-    return KeyDoorLayout(layout.size, layout.keys, layout.door)
-
 
 def split_layouts(manifest: Manifest, forced_train: dict[str, KeyDoorLayout], seed: int
                   ) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
@@ -277,17 +272,17 @@ def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, che
 def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: int) -> dict:
     """Stage 2 for one scenario: which candidate room the user holds, by CAV and AND-search."""
     layout, spec = manifest.layout(scenario), scenario.user_model
-    room = room_of(layout)
+    room = layout.room
     queries = [parse_query(text, room) for text in spec.queries]
     estimate = estimate_from_queries(room, learned_models[room.layout_id], spec.family, queries,
                                      manifest.user_model, seed)
     true = KeyDoorLayout(room.size, spec.true_layout.keys, spec.true_layout.door)
 
     def describe(index):
-        return None if index is None else room_of(estimate.candidates[index]).to_dict()
+        return None if index is None else estimate.candidates[index].room.to_dict()
 
     def is_true(index):
-        return index is not None and room_of(estimate.candidates[index]) == true
+        return index is not None and estimate.candidates[index].room == true
 
     return {"estimated": describe(estimate.estimated), "true": true.to_dict(),
             "correct": is_true(estimate.estimated), "family": spec.family,
@@ -305,7 +300,7 @@ def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
     Carlo rollouts in the real env when the manifest asks for them. A policy that finds no
     way to the goal has no scenes (and the log says so).
     """
-    room = room_of(layout)
+    room = layout.room
     env = make_env(manifest, [room])
     start = layout.start_states()[0]
     steps = plan(lambda: make_env(manifest, [room]), agent, start, seed)

@@ -11,7 +11,7 @@ from xar_pipeline.user_model import (
     estimate_from_queries,
     parse_query,
 )
-from xar_pipeline.user_model.cav import _distances_to_goal, optimal_first_actions, query_labels
+from xar_pipeline.user_model.cav import distances_to_goal, optimal_first_actions, query_labels
 from xar_pipeline.world_model import enumerate_world_model
 
 ROOM = KeyDoorLayout(7, ((1, 4),), (3, 2))
@@ -24,7 +24,7 @@ def own_model():
 
 def single_candidate_query(candidates):
     """A query that exactly one candidate other than the agent's room satisfies."""
-    for state in sorted(_distances_to_goal(ROOM)):
+    for state in sorted(distances_to_goal(ROOM)):
         for action in ACTION_NAMES:
             labels = query_labels(candidates, Query(state, action))
             if labels.sum() == 1 and not labels[0]:
@@ -47,10 +47,10 @@ def test_without_queries_the_estimate_is_the_agents_own_room():
 
 
 def test_same_seed_same_embedding_and_estimate():
-    from xar_pipeline.user_model.embed import WorldModelEmbedder, keydoor_state_label, labelled_graph
+    from xar_pipeline.user_model import candidate_graphs
+    from xar_pipeline.user_model.embed import WorldModelEmbedder
 
-    graphs = [labelled_graph(enumerate_world_model(KeyDoorDynamics(c)), keydoor_state_label(c))
-              for c in candidate_layouts(ROOM, "door")]
+    graphs = candidate_graphs(candidate_layouts(ROOM, "door"))
     first = WorldModelEmbedder(16, epochs=20, seed=3).fit(graphs).get_embedding()
     second = WorldModelEmbedder(16, epochs=20, seed=3).fit(graphs).get_embedding()
     np.testing.assert_array_equal(first, second)

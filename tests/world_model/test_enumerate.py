@@ -1,4 +1,4 @@
-from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout
+from xar_pipeline.envs.keydoor import KeyDoorDynamics
 from xar_pipeline.world_model import enumerate_world_model
 
 
@@ -7,8 +7,7 @@ def test_tiny_room_has_the_hand_counted_states(tiny_layout):
     # Key held, door closed: (1,1), (1,2), (1,3)                  -> 12
     # Door open: (1,1), (1,2), (1,3), door (2,2), (3,1), (3,2)     -> 24
     # The goal, entered only from (3,2) facing south              ->  1
-    room = KeyDoorLayout(tiny_layout.size, tiny_layout.keys, tiny_layout.door)
-    graph = enumerate_world_model(KeyDoorDynamics(room))
+    graph = enumerate_world_model(KeyDoorDynamics(tiny_layout.room))
     assert graph.number_of_nodes() == 8 + 12 + 24 + 1
     # every non-terminal state has one edge per action; the goal has none
     assert graph.number_of_edges() == 44 * 5

@@ -95,6 +95,11 @@ class KeyDoorLayout:
         return self.door[0]
 
     @property
+    def room(self) -> "KeyDoorLayout":
+        """This layout with any agent start: the same keys, door and goal."""
+        return KeyDoorLayout(self.size, self.keys, self.door)
+
+    @property
     def layout_id(self) -> str:
         """A stable, file-name-safe name, e.g. ``s7_k1-3_d3-2`` (start not included)."""
         keys = "_".join(f"k{x}-{y}" for x, y in self.keys)

@@ -46,6 +46,12 @@ class UserModelEstimate:
     and_search: int | None
 
 
+def candidate_graphs(candidates: Sequence[KeyDoorLayout]) -> list:
+    """The labelled ideal world model of every candidate, ready for Graph2Vec."""
+    return [labelled_graph(enumerate_world_model(KeyDoorDynamics(c.room)), keydoor_state_label(c))
+            for c in candidates]
+
+
 def estimate_from_queries(
     room: KeyDoorLayout,
     own_world_model: WorldModel,
@@ -62,8 +68,7 @@ def estimate_from_queries(
     are embedded together.
     """
     candidates = candidate_layouts(room, family)
-    graphs = [labelled_graph(enumerate_world_model(KeyDoorDynamics(
-        KeyDoorLayout(c.size, c.keys, c.door))), keydoor_state_label(c)) for c in candidates]
+    graphs = candidate_graphs(candidates)
     if config.own_model == "learned":
         graphs.append(labelled_graph(own_world_model, keydoor_state_label(room)))
     embedder = WorldModelEmbedder(config.dimensions, config.wl_iterations, config.epochs, seed)
@@ -79,4 +84,4 @@ def estimate_from_queries(
 
 
 __all__ = ["FAMILIES", "Query", "UserModelConfig", "UserModelEstimate", "and_search",
-           "candidate_layouts", "check_query", "estimate_from_queries", "parse_query"]
+           "candidate_graphs", "candidate_layouts", "check_query", "estimate_from_queries", "parse_query"]

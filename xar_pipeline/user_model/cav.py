@@ -85,7 +85,7 @@ def check_query(query: Query, layout: KeyDoorLayout) -> Query:
 def optimal_first_actions(layout: KeyDoorLayout, state: State) -> set[str]:
     """The actions that start a shortest way to the goal from ``state`` in ``layout``;
     empty if ``state`` is not a state of that layout or the goal cannot be reached."""
-    distance = _distances_to_goal(layout)
+    distance = distances_to_goal(layout)
     if state not in distance:
         return set()
     best = {}
@@ -99,11 +99,10 @@ def optimal_first_actions(layout: KeyDoorLayout, state: State) -> set[str]:
 _DISTANCES: dict[KeyDoorLayout, dict[State, int]] = {}
 
 
-def _distances_to_goal(layout: KeyDoorLayout) -> dict[State, int]:
+def distances_to_goal(layout: KeyDoorLayout) -> dict[State, int]:
     """Steps to the goal from every state of ``layout`` (reverse breadth-first search)."""
     if layout not in _DISTANCES:
-        room = KeyDoorLayout(layout.size, layout.keys, layout.door)
-        graph = enumerate_world_model(KeyDoorDynamics(room))
+        graph = enumerate_world_model(KeyDoorDynamics(layout.room))
         goals = [s for s, t, data in graph.edges(data=True) if data["terminated"]]
         distance = {s: 1 for s in goals}
         frontier = deque(goals)
