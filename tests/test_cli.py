@@ -86,6 +86,13 @@ def test_corrupt_run_folder_gets_a_clear_error(tiny_run, tmp_path):
     assert "Traceback" not in done.stderr
 
 
+def test_out_that_is_a_file_is_a_clear_error(tmp_path):
+    manifest = write_tiny(tmp_path / "m.yaml")
+    (tmp_path / "taken").write_text("")
+    done = xar("run", manifest, "--out", tmp_path / "taken")
+    assert done.returncode == 2 and "exists and is not a folder" in done.stderr
+
+
 def test_validate_accepts_a_good_manifest(tmp_path):
     done = xar("validate", write_tiny(tmp_path / "m.yaml"))
     assert done.returncode == 0 and "valid (1 scenarios)" in done.stdout

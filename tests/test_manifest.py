@@ -70,6 +70,10 @@ def test_importance_needs_the_symbolic_observation():
 def test_missing_file_and_bad_yaml(tmp_path):
     with pytest.raises(ManifestError, match="no such manifest file"):
         load_manifest(tmp_path / "absent.yaml")
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    with pytest.raises(ManifestError, match="the manifest is empty"):
+        load_manifest(empty)
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: [unclosed\n")
     with pytest.raises(ManifestError, match="not valid YAML"):

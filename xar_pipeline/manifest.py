@@ -97,6 +97,8 @@ def load_manifest(path: str | Path) -> Manifest:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise ManifestError(f"{path}: not valid YAML: {exc}") from None
+    if data is None:
+        raise ManifestError(f"{path}: the manifest is empty; it needs at least a name")
     return parse_manifest(data, source=str(path))
 
 

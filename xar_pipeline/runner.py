@@ -75,6 +75,8 @@ class RunResult:
 def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunResult:
     """Run every stage of ``manifest`` and write the run folder ``out_dir``."""
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise RunFolderError(f"{out}: exists and is not a folder; give --out a folder")
     out.mkdir(parents=True, exist_ok=True)
     train_seed, check_seed, eval_seed, explore_seed, importance_seed, user_model_seed = (
         int(s.generate_state(1)[0]) for s in np.random.SeedSequence(manifest.seed).spawn(6))
