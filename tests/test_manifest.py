@@ -34,6 +34,12 @@ def test_defaults_fill_in_and_the_default_manifest_is_valid():
      r"scenarios\[0\]\.layout\.door: got \[3\] \(list\); expected a list of 2 numbers"),
     ({"name": "t", "scenarios": [SCENARIO, SCENARIO]}, r"scenarios\[1\]\.id: got 's'"),
     ([1, 2], r"top level: got \[1, 2\] \(list\); expected a mapping"),
+    (manifest(env={"holdout_fraction": float("nan")}),
+     r"env\.holdout_fraction: got nan \(float\); expected a finite number"),
+    (manifest(training={"net_arch": [64, 0]}), r"training\.net_arch\[1\]: got 0; allowed: at least 1"),
+    (manifest(env={"size": 5, "n_keys": 3}), r"env\.n_keys: got 3; .* allowed: at most 2"),
+    ({"name": "t", "scenarios": [{**SCENARIO, "id": "../out"}]},
+     r"scenarios\[0\]\.id: got '\.\./out'; allowed: letters, digits"),
 ])
 def test_bad_values_name_the_field_and_what_is_allowed(data, message):
     with pytest.raises(ManifestError, match=message):

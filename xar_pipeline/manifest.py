@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
+import re
 import types
 import typing
 from dataclasses import dataclass, field
@@ -63,7 +65,7 @@ class UserQueriesConfig:
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    id: str
+    id: str = field(metadata={"pattern": r"[A-Za-z0-9][A-Za-z0-9_.-]*"})  # names files
     layout: LayoutConfig
     user_model: UserQueriesConfig | None = None
 
@@ -94,7 +96,9 @@ def load_manifest(path: str | Path) -> Manifest:
     if not path.is_file():
         raise ManifestError(f"{path}: no such manifest file")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise ManifestError(f"{path}: not a UTF-8 text file") from None
     except yaml.YAMLError as exc:
         raise ManifestError(f"{path}: not valid YAML: {exc}") from None
     if data is None:
@@ -110,6 +114,12 @@ def parse_manifest(data: Any, source: str = "manifest") -> Manifest:
                             "queries the policy through the subjective recoding of the "
                             f"symbolic observation), got {manifest.env.observation!r}; set "
                             "importance: null to skip the importance stage")
+    widest = (manifest.env.size - 4) * (manifest.env.size - 2)  # cells left of the wall, at most
+    if manifest.env.n_keys >= widest:
+        raise ManifestError(f"{source}: env.n_keys: got {manifest.env.n_keys}; a "
+                            f"{manifest.env.size}x{manifest.env.size} room has at most {widest} "
+                            "cells left of the wall and the agent needs one: allowed: at most "
+                            f"{widest - 1}")
     ids = [s.id for s in manifest.scenarios]
     for i, scenario in enumerate(manifest.scenarios):
         if ids.index(scenario.id) != i:
@@ -176,8 +186,8 @@ def _convert(value: Any, hint: Any, where: str, source: str) -> Any:
             fail("an integer")
         return value
     if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            fail("a number")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            fail("a finite number")
         return float(value)
     if hint is str:
         if not isinstance(value, str):
@@ -212,6 +222,13 @@ def _convert_section(data: dict, cls: type, where: str, source: str) -> Any:
 def _check_bounds(value: Any, meta: typing.Mapping, where: str, source: str) -> None:
     if value is None:
         return
+    if isinstance(value, tuple):
+        for i, item in enumerate(value):
+            _check_bounds(item, meta, f"{where}[{i}]", source)
+        return
+    if "pattern" in meta and not re.fullmatch(meta["pattern"], value):
+        raise ManifestError(f"{source}: {where}: got {value!r}; allowed: letters, digits and "
+                            "_ . - (not first), as it names files")
     if "choices" in meta and value not in meta["choices"]:
         raise ManifestError(f"{source}: {where}: got {value!r}; allowed: "
                             f"{', '.join(map(repr, meta['choices']))}")

@@ -43,7 +43,7 @@ from xar_pipeline.envs.keydoor import (
     all_layouts,
     state_label,
 )
-from xar_pipeline.errors import RunFolderError
+from xar_pipeline.errors import ManifestError, RunFolderError
 from xar_pipeline.importance import RewardModel, explain_plan
 from xar_pipeline.manifest import Manifest
 from xar_pipeline.types import Scene
@@ -95,6 +95,8 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
         agent, experience, training_log = reused
         log(f"reusing the finished training in {out / TRAINING_MARKER}")
     else:
+        # A marker of another training must not outlive this one, whatever stops it.
+        (out / TRAINING_MARKER).unlink(missing_ok=True)
         agent, experience, training_log = train(manifest, train_layouts, train_seed, check_seed)
         agent.save(out / POLICY_FILE)
         save_experience(experience, out / EXPERIENCE_FILE)
@@ -190,16 +192,20 @@ def run_experiment(manifest: Manifest, out_dir: str | Path, log=print) -> RunRes
 
 def split_layouts(manifest: Manifest, forced_train: dict[str, KeyDoorLayout], seed: int
                   ) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
-    """A seeded random split of every room of the env into training and held-out rooms."""
-    layouts = all_layouts(manifest.env.size, manifest.env.n_keys)
-    order = np.random.default_rng(seed).permutation(len(layouts))
-    n_held = max(1, round(manifest.env.holdout_fraction * len(layouts)))
-    held_out = [layouts[i] for i in sorted(order[:n_held]) if
-                layouts[i].layout_id not in forced_train]
-    held_ids = {l.layout_id for l in held_out}
-    train_layouts = [l for l in layouts if l.layout_id not in held_ids]
-    train_layouts += [l for lid, l in forced_train.items()
-                      if lid not in {t.layout_id for t in train_layouts}]
+    """A seeded random split of the env's rooms into training and held-out ones; scenario
+    rooms (``forced_train``) are never held out."""
+    others = [l for l in all_layouts(manifest.env.size, manifest.env.n_keys)
+              if l.layout_id not in forced_train]
+    order = np.random.default_rng(seed).permutation(len(others))
+    n_held = max(1, round(manifest.env.holdout_fraction * len(others)))
+    held_ids = {others[i].layout_id for i in order[:n_held]}
+    held_out = [l for l in others if l.layout_id in held_ids]
+    train_layouts = [l for l in others if l.layout_id not in held_ids]
+    train_layouts += list(forced_train.values())
+    if not held_out or not train_layouts:
+        raise ManifestError(f"env: a {manifest.env.size}x{manifest.env.size} room with "
+                            f"{manifest.env.n_keys} key(s) has {len(others)} layouts besides the "
+                            "scenarios'; at least 2 are needed to train on some and hold one out")
     return train_layouts, held_out
 
 
@@ -210,8 +216,10 @@ def make_env(manifest: Manifest, layouts: list[KeyDoorLayout]) -> KeyDoorEnv:
 
 def training_fingerprint(manifest: Manifest, train_layouts: list[KeyDoorLayout]) -> str:
     """What a finished training depends on; a rerun with the same fingerprint reuses it."""
-    settings = {"env": manifest.to_dict()["env"], "training": manifest.to_dict()["training"],
-                "seed": manifest.seed, "layouts": [l.layout_id for l in train_layouts]}
+    training = {k: v for k, v in manifest.to_dict()["training"].items() if k != "eval_episodes"}
+    settings = {"xar_version": __version__, "env": manifest.to_dict()["env"],
+                "training": training, "seed": manifest.seed,
+                "layouts": [l.layout_id for l in train_layouts]}
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
 
 
@@ -223,7 +231,7 @@ def load_finished_training(out: Path, fingerprint: str):
         log = json.loads(marker.read_text())
         if log["fingerprint"] != fingerprint:
             return None
-    except (json.JSONDecodeError, KeyError, TypeError):
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
         raise RunFolderError(f"{marker}: not a training marker written by xar; delete it to "
                              "train again") from None
     for name in (POLICY_FILE, EXPERIENCE_FILE):

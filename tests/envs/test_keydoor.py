@@ -147,3 +147,19 @@ def test_all_layouts_are_valid_and_counted():
     # wall at x=2, 3, 4; 5 door rows each; 5, 10, 15 key cells
     assert len(layouts) == 5 * (5 + 10 + 15)
     assert all(not layout.problems() for layout in layouts)
+
+
+def test_keys_that_block_the_way_or_fill_the_room_are_impossible():
+    # In a 5x5 room the column left of the wall has 3 cells; two keys on (1,1) and (1,2) wall
+    # the agent at (1,3) off from the door at (2,1): it can take only one of them.
+    assert "block every way" in KeyDoorLayout(5, ((1, 1), (1, 2)), (2, 1)).problems()[0][1]
+    assert not KeyDoorLayout(5, ((1, 1), (1, 3)), (2, 2)).problems()
+    assert "leaving none for the agent" in KeyDoorLayout(
+        5, ((1, 1), (1, 2), (1, 3)), (2, 2)).problems()[0][1]
+    assert all(not layout.problems() for layout in all_layouts(6, 2))
+
+
+def test_key_order_does_not_change_the_room():
+    a = KeyDoorLayout(7, ((1, 3), (1, 1)), (3, 2))
+    b = KeyDoorLayout(7, ((1, 1), (1, 3)), (3, 2))
+    assert a == b and a.layout_id == b.layout_id == "s7_k1-1_k1-3_d3-2"

@@ -87,6 +87,9 @@ def test_text_queries_parse():
     ("why not left at (1,4) facing east?", r"\(1,4\) is on a key cell"),
     ("why not left at (1,3) facing up?", "direction 'up' is not one of east"),
     ("turn left please", "expected e.g. 'why not left at"),
+    ("left at (1,3) holding the key", "expected e.g. 'why not left at"),
+    ("forward at (4,4) facing east", "cannot occur in this room"),
+    ("left at (1,3) facing east, door open", "cannot occur in this room"),
 ])
 def test_bad_queries_get_clear_errors(text, message):
     with pytest.raises(QueryError, match=message):

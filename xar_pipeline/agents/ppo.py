@@ -38,7 +38,7 @@ class PPOConfig:
     gae_lambda: float = field(default=0.95, metadata={"min": 0.0, "max": 1.0})
     clip_range: float = field(default=0.2, metadata={"min": 0.0})
     ent_coef: float = field(default=0.03, metadata={"min": 0.0})
-    net_arch: tuple[int, ...] = (128, 128)
+    net_arch: tuple[int, ...] = field(default=(128, 128), metadata={"min": 1})
 
 
 class PPOAgent:

@@ -86,6 +86,10 @@ class KeyDoorLayout:
     door: Cell
     agent: tuple[int, int, int] | None = None
 
+    def __post_init__(self) -> None:
+        # One room, one order: key ``i`` (``key_taken = i + 1``) is the i-th in sorted order.
+        object.__setattr__(self, "keys", tuple(sorted(tuple(k) for k in self.keys)))
+
     @property
     def goal(self) -> Cell:
         return (self.size - 2, self.size - 2)
@@ -134,7 +138,42 @@ class KeyDoorLayout:
             if ad not in range(4):
                 found.append(("agent", f"got direction {ad}; allowed: 0 east, 1 south, 2 west, "
                               "3 north"))
+        if not found and not self.left_cells():
+            found.append(("keys", f"got {[list(k) for k in self.keys]}; the keys fill every cell "
+                          "left of the wall, leaving none for the agent"))
+        elif not found and not self.solvable():
+            found.append(("keys", f"got {[list(k) for k in self.keys]}; they block every way "
+                          "from the start to the door"))
         return found
+
+    def solvable(self) -> bool:
+        """Whether the goal can be reached from every start. One key never blocks the way (it
+        can be taken from any side); with several, the ones left on the floor can."""
+        if len(self.keys) < 2:
+            return True
+        starts = self.start_states()
+        successors: dict[State, list[State]] = {}
+        frontier, reaches_goal = list(starts), set()
+        while frontier:  # every state reachable from a start, and which reach the goal at once
+            state = frontier.pop()
+            if state in successors:
+                continue
+            outcomes = [transition(self, state, a) for a in range(len(Action))]
+            successors[state] = [nxt for nxt, _ in outcomes]
+            if any(reached for _, reached in outcomes):
+                reaches_goal.add(state)
+            frontier.extend(nxt for nxt, _ in outcomes if nxt not in successors)
+        predecessors: dict[State, list[State]] = {}
+        for state, nexts in successors.items():
+            for nxt in nexts:
+                predecessors.setdefault(nxt, []).append(state)
+        frontier = list(reaches_goal)
+        while frontier:  # back from the goal
+            for previous in predecessors.get(frontier.pop(), []):
+                if previous not in reaches_goal:
+                    reaches_goal.add(previous)
+                    frontier.append(previous)
+        return all(start in reaches_goal for start in starts)
 
     def check(self) -> "KeyDoorLayout":
         """Return self, or raise :class:`LayoutError` listing every problem."""
@@ -163,13 +202,15 @@ class KeyDoorLayout:
 
 
 def all_layouts(size: int, n_keys: int = 1) -> list[KeyDoorLayout]:
-    """Every (door, keys) layout of a room, in a fixed order; agent start left random."""
+    """Every valid (door, keys) layout of a room, in a fixed order; agent start left random."""
     layouts = []
     for dx in range(2, size - 2):
         cells = [(x, y) for x in range(1, dx) for y in range(1, size - 1)]
         for dy in range(1, size - 1):
             for keys in itertools.combinations(cells, n_keys):
-                layouts.append(KeyDoorLayout(size, keys, (dx, dy)))
+                layout = KeyDoorLayout(size, keys, (dx, dy))
+                if not layout.problems():  # several keys can block the way or fill the room
+                    layouts.append(layout)
     return layouts
 
 
@@ -385,6 +426,8 @@ class KeyDoorEnv(MiniGridEnv):
                 KeyDoorLayout(size, tuple(map(tuple, keys or ())), tuple(door or (0, 0)),
                               tuple(agent_start) if agent_start else None).check()
                 raise LayoutError(f"no valid layout of size {size} has keys={keys}, door={door}")
+        if not layouts:
+            raise LayoutError("layouts: got none; give at least one room")
         for layout in layouts:
             layout.check()
         self.layouts: tuple[KeyDoorLayout, ...] = tuple(layouts)

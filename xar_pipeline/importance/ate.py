@@ -213,7 +213,7 @@ def monte_carlo_expected_reward(
     half = 1.96 * float(returns.std(ddof=1)) / np.sqrt(n_rollouts) if n_rollouts > 1 else 0.0
     # All rollouts alike (typically: none succeeded) gives the normal interval no width; an
     # event rarer than that still fits: the rule of three bounds its rate by 3 / n.
-    if half == 0.0:
+    if np.ptp(returns) == 0:
         half = 3.0 * reward_bound / n_rollouts
     return MonteCarloEstimate(mean, mean - half, mean + half, n_rollouts)
 

@@ -41,7 +41,8 @@ class Query:
 
 _TEXT = re.compile(
     r"^\s*(?:why\s+not\s+)?(?P<action>\w+)\s+at\s+\(\s*(?P<x>-?\d+)\s*,\s*(?P<y>-?\d+)\s*\)"
-    r"(?:\s+facing\s+(?P<dir>\w+))?(?P<rest>.*?)\??\s*$", re.IGNORECASE)
+    r"(?:\s*,?\s*facing\s+(?P<dir>\w+))?"
+    r"(?P<rest>(?:\s*,?\s*(?:with\s+the\s+key|door\s+open))*)\s*\??\s*$", re.IGNORECASE)
 
 
 def parse_query(text: str, layout: KeyDoorLayout) -> Query:
@@ -52,14 +53,14 @@ def parse_query(text: str, layout: KeyDoorLayout) -> Query:
     """
     match = _TEXT.match(text)
     if not match:
-        raise QueryError(f"query {text!r}: expected e.g. 'why not left at (1,3) facing east?' "
-                         f"(actions: {', '.join(ACTION_NAMES)}; directions: "
-                         f"{', '.join(DIRECTION_NAMES)})")
+        raise QueryError(f"query {text!r}: expected e.g. 'why not left at (1,3) facing east "
+                         "with the key, door open?' (the last three parts optional; actions: "
+                         f"{', '.join(ACTION_NAMES)}; directions: {', '.join(DIRECTION_NAMES)})")
     direction = (match["dir"] or "east").lower()
     if direction not in DIRECTION_NAMES:
         raise QueryError(f"query {text!r}: direction {direction!r} is not one of "
                          f"{', '.join(DIRECTION_NAMES)}")
-    rest = match["rest"].lower()
+    rest = " ".join(match["rest"].lower().split())
     state = (int(match["x"]), int(match["y"]), DIRECTION_NAMES.index(direction),
              1 if "with the key" in rest else 0, 1 if "door open" in rest else 0)
     return check_query(Query(state, match["action"].lower()), layout)
@@ -77,8 +78,10 @@ def check_query(query: Query, layout: KeyDoorLayout) -> Query:
     if where in ("wall", "door", "key", "goal"):
         raise QueryError(f"query state ({x},{y}) is on a {where} cell; the agent can stand on "
                          "free floor only (or in the open door)")
-    if d not in range(4) or key_taken not in range(len(layout.keys) + 1) or door_open not in (0, 1):
-        raise QueryError(f"query state {list(query.state)} is not a state of this room")
+    if (d not in range(4) or key_taken not in range(len(layout.keys) + 1)
+            or door_open not in (0, 1) or query.state not in distances_to_goal(layout)):
+        raise QueryError(f"query state {list(query.state)} cannot occur in this room (say, right "
+                         "of a closed door, or the door open without a key)")
     return query
 
 

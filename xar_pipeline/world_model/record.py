@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import zipfile
 from collections import Counter
 from pathlib import Path
 from typing import Any, Iterable
@@ -83,7 +84,7 @@ def load_experience(path: str | Path) -> Experience:
                                tuple(int(v) for v in ns), float(r), bool(term))
                 experience[layout_ids[li]][t] = int(n)
             return experience
-    except (OSError, KeyError, ValueError, IndexError) as exc:
+    except (OSError, KeyError, ValueError, IndexError, zipfile.BadZipFile) as exc:
         raise RunFolderError(f"{path}: cannot read the recorded experience ({exc}); delete it "
                              "and the training marker beside it to train again") from None
 
