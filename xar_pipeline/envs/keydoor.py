@@ -43,6 +43,7 @@ dynamics live; the environment, the ideal world model and every later stage use 
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 from enum import IntEnum
@@ -146,6 +147,9 @@ class KeyDoorLayout:
                           "from the start to the door"))
         return found
 
+    # Cached: every env checks its layouts when built and at each reset, and a search of the
+    # room per check made a pool of two-key rooms take a second per env (2 ms per reset).
+    @functools.cache
     def solvable(self) -> bool:
         """Whether the goal can be reached from every start. One key never blocks the way (it
         can be taken from any side); with several, the ones left on the floor can."""
