@@ -20,7 +20,7 @@ import torch
 from xar_pipeline.agents import PPOAgent
 from xar_pipeline.agents.evaluate import plan
 from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics, KeyDoorView
-from xar_pipeline.importance import explain_plan
+from xar_pipeline.importance import concept_realizer, explain_plan
 from xar_pipeline.importance.ate import (
     MarkovChainModel,
     blocked_actions,
@@ -58,10 +58,6 @@ def main() -> None:
                 for s in scenes]
     concepts = [c for c in concepts if c.changes]
 
-    def realizer(concept):
-        return lambda s, t: concept.realized_by(view.features([s])[0], view.features([t])[0],
-                                                view.feature_names)
-
     # What explain_plan does for the exact importance of every concept of the plan.
     started = time.perf_counter()
     model = MarkovChainModel.from_world_model(world_model, ACTION_NAMES, rewards.edge_reward)
@@ -83,7 +79,7 @@ def main() -> None:
         allowed = monte_carlo_expected_reward(make, agent, dynamics, start, 1, n, 1)
         for concept, value in zip(concepts, exact):
             blocked = monte_carlo_expected_reward(make, agent, dynamics, start, 1, n, 2,
-                                                  realizer(concept))
+                                                  concept_realizer(concept, view))
             estimate = allowed.mean - blocked.mean
             errors.append(abs(estimate - value))
             widths.append(np.hypot(allowed.high - allowed.mean, blocked.high - blocked.mean))

@@ -311,17 +311,19 @@ def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
     way to the goal has no scenes (and the log says so).
     """
     room = layout.room
-    env = make_env(manifest, [room])
+
+    def make_room_env() -> KeyDoorEnv:
+        return make_env(manifest, [room])
+
     start = layout.start_states()[0]
-    steps = plan(lambda: make_env(manifest, [room]), agent, start, seed)
+    steps = plan(make_room_env, agent, start, seed)
     if steps is None:
         log(f"warning: the policy found no way to the goal from {list(start)} in room "
             f"{room.layout_id}; no scenes (train longer)")
         return []
     return explain_plan(steps, agent, KeyDoorView(room), world_model, ACTION_NAMES,
-                        scenario_rewards(env),
-                        manifest.importance, seed,
-                        monte_carlo=(lambda: make_env(manifest, [room]), KeyDoorDynamics(room)))
+                        scenario_rewards(make_room_env()), manifest.importance, seed,
+                        monte_carlo=(make_room_env, KeyDoorDynamics(room)))
 
 
 def scenario_rewards(env: KeyDoorEnv) -> RewardModel:

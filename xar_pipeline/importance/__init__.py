@@ -117,7 +117,7 @@ def explain_plan(
             blocked_mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1,
                                                      config.monte_carlo_rollouts,
                                                      int(rng.integers(2**31)),
-                                                     _realizer(concept, view))
+                                                     concept_realizer(concept, view))
             # independent samples: the half-widths add in quadrature
             half = np.hypot(allowed_mc.high - allowed_mc.mean, blocked_mc.high - blocked_mc.mean)
             diff = allowed_mc.mean - blocked_mc.mean
@@ -129,7 +129,9 @@ def explain_plan(
     return scenes
 
 
-def _realizer(concept: ActionConcept, view: SubjectiveView) -> Callable[[State, State], bool]:
+def concept_realizer(concept: ActionConcept, view: SubjectiveView
+                     ) -> Callable[[State, State], bool]:
+    """``realizes(state, next_state)`` for rollouts, with each state's features computed once."""
     cache: dict[State, np.ndarray] = {}
 
     def features(state: State) -> np.ndarray:
@@ -141,4 +143,4 @@ def _realizer(concept: ActionConcept, view: SubjectiveView) -> Callable[[State, 
 
 
 __all__ = ["ActionConcept", "ImportanceConfig", "RewardModel", "SubjectiveView",
-           "explain_plan", "action_concept", "concept_importance", "shap_importance"]
+           "explain_plan", "action_concept", "concept_realizer", "concept_importance", "shap_importance"]
