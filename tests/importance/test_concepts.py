@@ -100,6 +100,7 @@ class _PhaseView:
     feature_names = ("phase", "position")
     feature_groups = ()
     context_features = ("phase",)
+    frame_features = ()
 
     def observations(self, features):
         return features
@@ -131,3 +132,22 @@ def test_background_of_a_step_is_drawn_from_its_phases():
     # a step across phases sees both, so the phase matters (0.6 * |0 - 0.5|)
     np.testing.assert_allclose(before, [0.3, 0.05 * abs(1 - 1.5)], atol=1e-9)
     np.testing.assert_allclose(after, 0.0)
+
+
+def test_a_fixed_column_is_the_frame_not_a_player():
+    """P(action 0) = 0.1 + 0.1 * heading * position: with the heading fixed to the explained
+    row's value, the position's Shapley value is 0.1 * heading * (position - mean position of
+    the background), and the heading gets none."""
+    background = np.array([[heading, position] for heading in (0, 1, 2, 3)
+                           for position in (0, 2)], float)
+
+    def policy(x):
+        p = 0.1 + 0.1 * x[:, 0] * x[:, 1] / 6
+        return np.stack([p, 1 - p], axis=1)
+
+    rows = np.array([[3, 2], [1, 0]], float)
+    values = shap_importance(policy, background, rows, [0, 0], fixed=[0])
+    np.testing.assert_allclose(values, [[0.0, 0.1 * 3 * (2 - 1) / 6],
+                                        [0.0, 0.1 * 1 * (0 - 1) / 6]], atol=1e-9)
+    # as a player, the heading takes credit too
+    assert abs(shap_importance(policy, background, rows[:1], [0])[0, 0]) > 0.01

@@ -381,6 +381,10 @@ class KeyDoorView:
         ("key_ahead", "key_right"), ("door_ahead", "door_right"), ("goal_ahead", "goal_right"))
     #: the task's phases: before the key, with the key, through the open door
     context_features: tuple[str, ...] = ("holding_key", "door_open")
+    #: the heading is the frame of the view, not a thing in it: the paper's egocentric 7x7
+    #: view shows no compass. As a SHAP player it swamped every other feature, because
+    #: turning the frame moves every object at once (goal steps lost their concept).
+    frame_features: tuple[str, ...] = ("direction",)
 
     def features(self, states: Sequence[State]) -> np.ndarray:
         return np.stack([subjective_features(self.layout, s) for s in states])

@@ -60,6 +60,7 @@ def shap_importance(
     features: np.ndarray,
     actions: Sequence[int],
     nsamples: int | None = None,
+    fixed: Sequence[int] = (),
 ) -> np.ndarray:
     """Kernel SHAP values of each feature for the probability of the chosen action.
 
@@ -75,6 +76,10 @@ def shap_importance(
         Coalitions per explanation. The default, ``2**n_features``, enumerates every
         coalition, which makes the values exact for the background and independent of
         shap's sampling (shap reseeds numpy's global RNG; its state is restored here).
+    fixed
+        Columns that are not players: every background row takes the explained row's value
+        there, so they keep it in every coalition and get a SHAP value of 0 (the frame the
+        other features are measured in, such as the agent's heading in an egocentric view).
 
     Returns
     -------
@@ -86,13 +91,21 @@ def shap_importance(
     features = np.atleast_2d(np.asarray(features, dtype=float))
     n_features = features.shape[1]
     nsamples = nsamples or 2 ** n_features
+    fixed = list(fixed)
     values = np.zeros_like(features)
     saved = np.random.get_state()
     try:
-        for action in sorted(set(int(a) for a in actions)):
-            rows = [i for i, a in enumerate(actions) if int(a) == action]
+        # With fixed columns each row has a background of its own; without, rows that chose
+        # the same action share one explainer.
+        groups = ([[i] for i in range(len(features))] if fixed else
+                  [[i for i, a in enumerate(actions) if int(a) == action]
+                   for action in sorted(set(int(a) for a in actions))])
+        for rows in groups:
+            action = int(actions[rows[0]])
+            reference = np.array(background, dtype=float)
+            reference[:, fixed] = features[rows[0], fixed]
             explainer = shap.KernelExplainer(
-                lambda x, action=action: policy_on_features(x)[:, action], background)
+                lambda x, action=action: policy_on_features(x)[:, action], reference)
             values[rows] = explainer.shap_values(features[rows], nsamples=nsamples, silent=True)
     finally:
         np.random.set_state(saved)
