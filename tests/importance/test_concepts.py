@@ -76,6 +76,10 @@ def test_only_important_changed_features_enter_the_concept():
     ((("door_open", 0, 1),), {"door_open": 0}, {"door_open": 1}, "open the door"),
     ((("goal_ahead", 1, 0), ("goal_right", 0, 0)), {"goal_ahead": 1, "goal_right": 0},
      {"goal_ahead": 0, "goal_right": 0}, "reach the goal"),
+    # into the door's cell: passing through it, though the goal comes nearer too
+    ((("goal_ahead", 3, 2), ("goal_right", 1, 1), ("door_ahead", 1, 0), ("door_right", 0, 0)),
+     {"goal_ahead": 3, "goal_right": 1, "door_ahead": 1, "door_right": 0},
+     {"goal_ahead": 2, "goal_right": 1, "door_ahead": 0, "door_right": 0}, "go through the door"),
     ((("door_ahead", 2, 3), ("door_right", 0, 0)), {"door_ahead": 2, "door_right": 0},
      {"door_ahead": 3, "door_right": 0}, "move away from the door"),
     ((("key_ahead", 0, 2), ("key_right", 2, 0)), {"key_ahead": 0, "key_right": 2},

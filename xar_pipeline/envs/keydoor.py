@@ -345,8 +345,9 @@ def name_concept(changes: Sequence[tuple[str, float, float]], before: dict, afte
     ``changes`` are the concept's ``(feature, before, after)``; ``before`` and ``after`` all
     subjective features by name. Taking the key and opening the door name themselves (a held
     key lies at the agent, so the key coming to the agent's own cell is taking it too, as in
-    the paper's egocentric view); otherwise the concept is about where an object lies relative to the agent: reaching it,
-    moving toward or away from it, or turning toward or away from it.
+    the paper's egocentric view); otherwise the concept is about where an object lies relative
+    to the agent: reaching the goal or passing through the door (stepping onto it), moving
+    toward or away from an object, or turning toward or away from it.
     """
     changed = {name for name, _, _ in changes}
     if after.get("holding_key", 0) > before.get("holding_key", 0) and changed & {
@@ -354,12 +355,18 @@ def name_concept(changes: Sequence[tuple[str, float, float]], before: dict, afte
         return "take the key"
     if "door_open" in changed and after["door_open"] > before["door_open"]:
         return "open the door"
-    for obj in ("goal", "door", "key"):
-        if not changed & {f"{obj}_ahead", f"{obj}_right"}:
-            continue
-        distance = [abs(s[f"{obj}_ahead"]) + abs(s[f"{obj}_right"]) for s in (before, after)]
-        if distance[1] == 0:
-            return f"reach the {obj}"
+
+    def distances(obj: str) -> list[float]:
+        return [abs(s[f"{obj}_ahead"]) + abs(s[f"{obj}_right"]) for s in (before, after)]
+
+    moved = [obj for obj in ("goal", "door", "key") if changed & {f"{obj}_ahead", f"{obj}_right"}]
+    # Stepping onto an object says more than heading for another: into the door's cell is
+    # passing through it, whatever else comes nearer.
+    for obj in moved:
+        if distances(obj)[1] == 0:
+            return "go through the door" if obj == "door" else f"reach the {obj}"
+    for obj in moved:
+        distance = distances(obj)
         if distance[1] != distance[0]:
             return f"move {'toward' if distance[1] < distance[0] else 'away from'} the {obj}"
         # A turn keeps the distance: say whether the object comes to lie more ahead.
