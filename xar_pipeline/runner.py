@@ -363,7 +363,8 @@ def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, che
 
 
 def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: int) -> dict:
-    """Stage 2 for one scenario: which candidate room the user holds, by CAV and AND-search."""
+    """Stage 2 for one scenario: which candidate room the user holds, by the manifest's method
+    (``estimated``), and by each method beside it: CAV, consistent CAV and AND-search."""
     layout, spec = manifest.layout(scenario), scenario.user_model
     room = layout.room
     queries = [parse_query(text, room) for text in spec.queries]
@@ -377,12 +378,15 @@ def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: 
     def is_true(index):
         return index is not None and estimate.candidates[index].room == true
 
+    def result(index):
+        return {"estimated": describe(index), "correct": is_true(index)}
+
     return {"estimated": describe(estimate.estimated), "true": true.to_dict(),
-            "correct": is_true(estimate.estimated), "family": spec.family,
-            "n_candidates": len(estimate.candidates),
+            "correct": is_true(estimate.estimated), "method": estimate.method,
+            "family": spec.family, "n_candidates": len(estimate.candidates),
             "queries": [q.to_dict() for q in queries],
-            "and_search": {"estimated": describe(estimate.and_search),
-                           "correct": is_true(estimate.and_search)}}
+            "cav": result(estimate.cav), "consistent": result(estimate.consistent),
+            "and_search": result(estimate.and_search)}
 
 
 def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,

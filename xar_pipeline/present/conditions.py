@@ -34,6 +34,11 @@ from xar_pipeline.types import Scene, State, WorldModel
 
 CONDITIONS = ("wmimp", "imp", "compwm", "incompwm", "random", "all")
 
+# Why a condition picks no scene (``Choice.reason``); verbal.py says each in words.
+NO_USER_MODEL = "the scenario has no user model (no queries)"
+NO_IMPORTANT_SCENE = "no scene is important"
+NO_DIFFERENCE = "no scene differs between the agent's and the user's model"
+
 #: one transition of a world model: (state, action name, next state)
 Edge = tuple[State, str, State]
 
@@ -123,10 +128,9 @@ def choose_scenes(scenes: Sequence[Scene], learned: ModelView, ideal: ModelView,
         return None
 
     imp = (Choice("imp", (important[0].step,)) if important
-           else Choice("imp", (), reason="no scene is important"))
+           else Choice("imp", (), reason=NO_IMPORTANT_SCENE))
     if user is None:
-        no_user = "the scenario has no user model (no queries)"
-        choices["wmimp"] = Choice("wmimp", (), reason=no_user)
+        choices["wmimp"] = Choice("wmimp", (), reason=NO_USER_MODEL)
     else:
         choices["wmimp"] = first_differing(important, "learned", "wmimp") or Choice(
             "wmimp", imp.steps, fallback=True,
@@ -134,10 +138,10 @@ def choose_scenes(scenes: Sequence[Scene], learned: ModelView, ideal: ModelView,
     choices["imp"] = imp
     for condition, model in (("compwm", "ideal"), ("incompwm", "learned")):
         if user is None:
-            choices[condition] = Choice(condition, (), reason=no_user)
+            choices[condition] = Choice(condition, (), reason=NO_USER_MODEL)
         else:
             choices[condition] = first_differing(scenes, model, condition) or Choice(
-                condition, (), reason="no scene differs between the agent's and the user's model")
+                condition, (), reason=NO_DIFFERENCE)
     rng = np.random.default_rng(seed)
     choices["random"] = Choice("random", (int(rng.choice(steps)),) if steps else ())
     choices["all"] = Choice("all", tuple(steps))

@@ -16,6 +16,10 @@ CONDITION_TITLES = {
     "all": "all: every scene",
 }
 PANEL_WIDTH = 112
+#: the user-model estimates of results.json, in the order the report lists them
+USER_MODEL_METHODS = (("cav", "Graph2Vec + CAV (the paper's)"),
+                      ("consistent", "Graph2Vec + CAV among the maps the queries allow"),
+                      ("and_search", "AND-search baseline"))
 
 
 def keydoor_sections(results: dict, out: Path) -> list[Section]:
@@ -45,11 +49,11 @@ def scenario_sections(scenario: dict, out: Path) -> list[Section]:
     if user:
         def room(layout):
             return "none" if layout is None else f"keys {layout['keys']}, door {layout['door']}"
-        blocks.append(table(["", "map the user holds", "correct"], [
-            ("true", room(user["true"]), ""),
-            ("estimated (Graph2Vec + CAV)", room(user["estimated"]), "yes" if user["correct"] else "no"),
-            ("AND-search baseline", room(user["and_search"]["estimated"]),
-             "yes" if user["and_search"]["correct"] else "no")]))
+        estimates = [(label + (" (the one used)" if key == user.get("method") else ""),
+                      room(user[key]["estimated"]), "yes" if user[key]["correct"] else "no")
+                     for key, label in USER_MODEL_METHODS if key in user]
+        blocks.append(table(["", "map the user holds", "correct"],
+                            [("true", room(user["true"]), "")] + estimates))
     scenes = scenario.get("scenes", [])
     if scenes:
         blocks.append(table(
@@ -68,7 +72,10 @@ def scenario_sections(scenario: dict, out: Path) -> list[Section]:
         body = [paragraph(condition["text"] or f"(nothing to show: {condition['reason']})")]
         if condition["fallback"]:
             body.append(paragraph(condition["reason"] + "; shows what imp shows", "note"))
-        body.append(strip([(out / p, "") for p in condition["panels"]], PANEL_WIDTH))
+        if condition["panels"]:
+            body.append(strip([(out / p, "") for p in condition["panels"]], PANEL_WIDTH))
+        elif condition["reason"] and not condition["fallback"]:
+            body.append(paragraph(f"no scene shown: {condition['reason']}", "note"))
         boxes.append((CONDITION_TITLES[name], body, name == "all"))  # all: a row of its own
     if boxes:
         blocks.append(cards(boxes))

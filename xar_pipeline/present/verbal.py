@@ -10,7 +10,13 @@ from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 from xar_pipeline.envs.keydoor import DIRECTION_NAMES, Cell, ahead_of
-from xar_pipeline.present.conditions import Choice, concept_of
+from xar_pipeline.present.conditions import (
+    NO_DIFFERENCE,
+    NO_IMPORTANT_SCENE,
+    NO_USER_MODEL,
+    Choice,
+    concept_of,
+)
 from xar_pipeline.types import Scene
 
 # -- the key/door study (Sakai, Nagai & Abe 2023, §IV-E) ---------------------------------------
@@ -61,6 +67,27 @@ def because(denied: Sequence[tuple[str, Cell]], revealed: Sequence[tuple[str, Ce
     return ""
 
 
+#: what the robot says when a condition has no scene to show, by the condition's reason
+NOTHING_TO_SHOW = {
+    NO_DIFFERENCE: "As far as I can tell we have the same map of this room, so I have nothing "
+                   "to point out.",
+    NO_IMPORTANT_SCENE: "No step of my plan from here stands out as important, so I have no "
+                        "scene to point out.",
+    NO_USER_MODEL: "I do not know how you picture this room, so I cannot point out where your "
+                   "map differs from mine.",
+}
+NO_PLAN = "I have no plan from here to the goal, so I have no scene to show."
+
+
+def nothing_to_show(choice: Choice, scenes: Sequence[Scene]) -> str:
+    """The sentence of a condition that picked no scene: no plan at all, else why it picked
+    none; a ``wmimp`` that fell back to ``imp`` says what ``imp`` says."""
+    if not scenes:
+        return NO_PLAN
+    reason = NO_IMPORTANT_SCENE if choice.fallback else choice.reason
+    return NOTHING_TO_SHOW.get(reason, "I have no scene to point out here.")
+
+
 def explain_choice(choice: Choice, scenes: Sequence[Scene], room,
                    locations: Mapping[str, Cell], denied: Sequence[tuple[str, Cell]] = (),
                    revealed: Sequence[tuple[str, Cell]] = ()) -> str:
@@ -73,11 +100,13 @@ def explain_choice(choice: Choice, scenes: Sequence[Scene], room,
       location B."
     - every scene (all): "After going straight south, I am going to pick up the key at
       location B, open the door at (3,2), and reach the goal at (5,5)."
+    - no scene: why there is none (:func:`nothing_to_show`), "As far as I can tell we have
+      the same map of this room, so I have nothing to point out."
     """
     by_step = {s.step: s for s in scenes}
     chosen = [by_step[step] for step in choice.steps]
     if not chosen:
-        return ""
+        return nothing_to_show(choice, scenes)
     if choice.condition == "all":
         return sequence_sentence(chosen, room, locations)
     sentence = f"I am going to {scene_phrase(chosen[0], room, locations)}"

@@ -2,7 +2,8 @@
 
 :func:`estimate_from_queries` is the entry: Graph2Vec embeddings of candidate world models and
 of the agent's own, a concept activation vector per query, the agent's embedding moved along
-them, the nearest candidate; the AND-search baseline beside it.
+them, the nearest candidate (``method: cav``), or the nearest among the candidates that agree
+with the queries (``method: consistent``); the AND-search baseline beside them.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from xar_pipeline.user_model.cav import (
     query_labels,
 )
 from xar_pipeline.user_model.embed import WorldModelEmbedder, keydoor_state_label, labelled_graph
-from xar_pipeline.user_model.estimate import estimate_user_model
+from xar_pipeline.user_model.estimate import consistent_estimate, estimate_user_model
 from xar_pipeline.world_model import enumerate_world_model
 
 
@@ -37,12 +38,21 @@ class UserModelConfig:
     # candidates; "learned": its experience, whose gaps (unvisited states) set it apart from
     # every candidate, so that one query's step rarely leaves it (see README).
     own_model: str = field(default="ideal", metadata={"choices": ("ideal", "learned")})
+    # Which estimate the study uses. "cav": the paper's, the candidate nearest to the moved
+    # point, which can contradict a query that another candidate satisfies; "consistent": the
+    # nearest among the candidates the queries allow (one AND-search could draw, when any is).
+    method: str = field(default="consistent", metadata={"choices": ("cav", "consistent")})
 
 
 @dataclass(frozen=True)
 class UserModelEstimate:
+    """Candidate indices: ``estimated`` is that of ``method``; every method's beside it."""
+
     candidates: tuple[KeyDoorLayout, ...]
     estimated: int
+    method: str
+    cav: int
+    consistent: int
     and_search: int | None
 
 
@@ -77,11 +87,14 @@ def estimate_from_queries(
     own = embedding[-1] if config.own_model == "learned" else embedding[0]
     labels = [query_labels(candidates, q) for q in queries]
     cavs = [concept_activation_vector(candidate_embeddings, l, seed) for l in labels]
+    estimates = {"cav": estimate_user_model(own, candidate_embeddings, cavs),
+                 "consistent": consistent_estimate(own, candidate_embeddings, cavs, labels)}
     return UserModelEstimate(
-        candidates=tuple(candidates),
-        estimated=estimate_user_model(own, candidate_embeddings, cavs),
+        candidates=tuple(candidates), estimated=estimates[config.method], method=config.method,
+        cav=estimates["cav"], consistent=estimates["consistent"],
         and_search=and_search(labels, np.random.default_rng(seed)) if labels else None)
 
 
 __all__ = ["FAMILIES", "Query", "UserModelConfig", "UserModelEstimate", "and_search",
-           "candidate_graphs", "candidate_layouts", "check_query", "estimate_from_queries", "parse_query"]
+           "candidate_graphs", "candidate_layouts", "check_query", "consistent_estimate",
+           "estimate_from_queries", "parse_query"]
