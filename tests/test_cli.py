@@ -32,7 +32,10 @@ def test_run_writes_the_run_folder(tiny_run):
     scenes = results["scenarios"][0]["scenes"]
     assert scenes and scenes[0]["step"] == 1
     assert set(scenes[0]) >= {"step", "state", "action", "next_state", "concept", "importance",
-                              "important", "baseline_importance"}
+                              "importance_policy", "importance_replan", "measure",
+                              "best_reward", "important", "baseline_importance"}
+    assert all(s["measure"] == "replan" and s["importance"] == s["importance_replan"]
+               and s["important"] == (s["importance"] > 0.5 * s["best_reward"]) for s in scenes)
     assert scenes[-1]["next_state"][:2] == [3, 3]  # the plan ends at the goal
     (room,) = results["world_models"]
     wm = results["world_models"][room]

@@ -58,7 +58,14 @@ class EvaluationResult:
 @dataclass(frozen=True)
 class Scene:
     """One step of the agent's plan from the query state to the target state, with what the
-    importance stage found about it."""
+    importance stage found about it.
+
+    ``importance`` is the value of the chosen ``measure`` (``"policy"``: Eq. C.3 under the
+    agent's own policy, ``importance_policy``; ``"replan"``: what an optimal re-plan around
+    the blocked concept loses, ``importance_replan``), and ``important`` says whether it
+    exceeds the threshold's share of ``best_reward``, the best reward reachable from the
+    query state (None where unknown: a scene read back from an older results.json).
+    """
 
     step: int
     transition: Transition
@@ -66,6 +73,10 @@ class Scene:
     importance: float
     important: bool
     baseline_importance: float
+    importance_policy: float
+    importance_replan: float
+    measure: str
+    best_reward: float | None
     monte_carlo: dict | None = None
 
     def to_dict(self) -> dict:
@@ -73,6 +84,9 @@ class Scene:
                 "action": self.transition.action,
                 "next_state": list(self.transition.next_state),
                 "concept": self.concept, "importance": self.importance,
+                "importance_policy": self.importance_policy,
+                "importance_replan": self.importance_replan, "measure": self.measure,
+                "best_reward": self.best_reward,
                 "important": self.important, "baseline_importance": self.baseline_importance,
                 "monte_carlo": self.monte_carlo}
 

@@ -15,7 +15,9 @@ def scene(step, state, action, next_state, name, changes, important):
                                   tuple(next_state[:2]) == GOAL_7X7),
                  {"name": name, "changes": [{"feature": f, "before": b, "after": a}
                                             for f, b, a in changes]},
-                 0.9 if important else 0.0, important, 0.0)
+                 0.9 if important else 0.0, important, 0.0,
+                 importance_policy=0.9 if important else 0.0,
+                 importance_replan=0.9 if important else 0.0, measure="replan", best_reward=0.9)
 
 
 def model_view(room, graph=None):

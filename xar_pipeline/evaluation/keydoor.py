@@ -116,6 +116,20 @@ def crossed_edges(user_room: KeyDoorLayout, crossed: Iterable[tuple[int, int]]) 
             .edges(keys=True) if a in ("pickup", "open") and s != t and ahead_of(s) in cells}
 
 
+def scene_from_dict(entry: Mapping[str, Any]) -> Scene:
+    """A scene of ``results.json`` back as a :class:`Scene` (its transition's reward and end
+    are not written; the panels do not need them). A results.json from before the two
+    measures has only ``importance``, which was then the policy measure's."""
+    return Scene(entry["step"], Transition(tuple(entry["state"]), entry["action"],
+                                           tuple(entry["next_state"]), 0.0, False),
+                 entry["concept"], entry["importance"], entry["important"],
+                 entry["baseline_importance"],
+                 importance_policy=entry.get("importance_policy", entry["importance"]),
+                 importance_replan=entry.get("importance_replan"),
+                 measure=entry.get("measure", "policy"), best_reward=entry.get("best_reward"),
+                 monte_carlo=entry.get("monte_carlo"))
+
+
 def study_scenario(scenario: Mapping[str, Any], learned: ModelView, n_maps: int = 4
                    ) -> StudyScenario | None:
     """One scenario of ``results.json`` as question 1 asks it, or None without a user model
@@ -130,11 +144,7 @@ def study_scenario(scenario: Mapping[str, Any], learned: ModelView, n_maps: int 
     if not user or not conditions:
         return None
     room = KeyDoorLayout.from_dict(scenario["layout"])
-    scenes = {s["step"]: Scene(s["step"], Transition(tuple(s["state"]), s["action"],
-                                                     tuple(s["next_state"]), 0.0, False),
-                               s["concept"], s["importance"], s["important"],
-                               s["baseline_importance"])
-              for s in scenario["scenes"]}
+    scenes = {s["step"]: scene_from_dict(s) for s in scenario["scenes"]}
     explanations, concepts = {}, []
     user_room = KeyDoorLayout.from_dict(user["estimated"])
     for condition, choice in conditions.items():

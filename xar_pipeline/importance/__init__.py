@@ -2,8 +2,9 @@
 
 :func:`explain_plan` is the entry: for each step of a plan it finds the action concept (SHAP on
 the policy, in the agent's subjective view), its importance as an average treatment effect
-under do-interventions (exact on a world model; optionally Monte Carlo in the real env), and
-the 2021 random-search baseline beside it.
+under do-interventions (exact on a world model; optionally Monte Carlo in the real env), the
+same block's cost when the agent re-plans optimally around it
+(:mod:`~xar_pipeline.importance.replan`), and the 2021 random-search baseline beside them.
 
 :mod:`~xar_pipeline.importance.success` is the other information an explanation can rest on:
 the probability of success of each state–action pair, memory-, learning- and
@@ -26,6 +27,11 @@ from xar_pipeline.importance.ate import (
     random_search_importance,
 )
 from xar_pipeline.importance.concepts import ActionConcept, action_concept, shap_importance
+from xar_pipeline.importance.replan import (
+    ReplanModel,
+    optimal_expected_reward,
+    replan_importance,
+)
 from xar_pipeline.types import Policy, Scene, State, Transition, WorldModel
 from xar_pipeline.world_model.enumerate import Dynamics
 
@@ -33,11 +39,17 @@ from xar_pipeline.world_model.enumerate import Dynamics
 @dataclass(frozen=True)
 class ImportanceConfig:
     alpha: float = field(default=0.8, metadata={"min": 0.0, "max": 1.0})
-    # Important: blocking the concept costs more expected reward than this (the key/door
-    # reward is 1 at most). Key,
-    # door and goal steps cost all of it (0.92 in the demo); blocking a plain move costs the
-    # trained policy up to 0.83, as it rarely finds a way around (see README).
-    threshold: float = field(default=0.85, metadata={"min": 0.0})
+    # What marks a scene important (both are computed and written; see README):
+    # "policy" is Eq. C.3 under the agent's own policy, and so also measures how brittle the
+    # policy is (blocked on a plain move, it rarely finds a way around); "replan" is what the
+    # task loses when the agent re-plans optimally without the concept (importance/replan.py):
+    # the steps that must be passed through.
+    measure: str = field(default="replan", metadata={"choices": ("policy", "replan")})
+    # Important: blocking the concept costs more than this share of V*(start), the best
+    # reward the task can still give from the query state. A share, not an amount, so that it
+    # is derived rather than tuned to one room's reward scale: 0.5 = blocking the concept
+    # costs more than half of what the task can still give.
+    threshold: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
     background: int = field(default=32, metadata={"min": 1})
     baseline_depth: int = field(default=3, metadata={"min": 1})
     monte_carlo_rollouts: int = field(default=100, metadata={"min": 0})
@@ -82,9 +94,11 @@ def explain_plan(
 ) -> list[Scene]:
     """The scenes of ``plan`` (its first state is the query state, at episode step 0).
 
-    ``world_model`` is the model the exact importance is computed on; a seeded sample of its
-    states is SHAP's background. ``monte_carlo`` = (make_env, dynamics) adds rollout
-    estimates of the same importance, with 95% intervals.
+    ``world_model`` is the model the exact importance is computed on, by both measures
+    (``importance_policy``, ``importance_replan``; ``config.measure`` picks the one that
+    marks a scene important); a seeded sample of its states is SHAP's background.
+    ``monte_carlo`` = (make_env, dynamics) adds rollout estimates of the policy measure, with
+    95% intervals.
     """
     rng = np.random.default_rng(seed)
     states = [t.state for t in plan] + [plan[-1].next_state]
@@ -97,6 +111,8 @@ def explain_plan(
                                          config.background, rng)
     start = states[0]
     allowed = exact_expected_reward(model, probs, start, rewards.horizon, rewards.time_weight)
+    replan_model = ReplanModel.from_chain(model)
+    best = optimal_expected_reward(replan_model, start, rewards.horizon, rewards.time_weight)
     if monte_carlo is not None and config.monte_carlo_rollouts:
         make_env, dynamics = monte_carlo
         allowed_mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1,
@@ -108,9 +124,13 @@ def explain_plan(
                                  view.feature_names, config.alpha, view.name,
                                  view.feature_groups)
         starts, ends = concept.endpoints(model_features, view.feature_names)
-        importance = concept_importance(model, probs, start, rewards.horizon,
-                                        rewards.time_weight, blocked_actions(model, starts, ends),
-                                        allowed_reward=allowed)
+        blocked = blocked_actions(model, starts, ends)
+        measured = {
+            "policy": concept_importance(model, probs, start, rewards.horizon,
+                                         rewards.time_weight, blocked, allowed_reward=allowed),
+            "replan": replan_importance(replan_model, start, rewards.horizon,
+                                        rewards.time_weight, blocked, best_reward=best)}
+        importance = measured[config.measure]
         baseline = random_search_importance(model, probs, transition.state,
                                             rewards.horizon - t, rewards.time_weight,
                                             config.baseline_depth, first_step=t + 1)
@@ -126,8 +146,12 @@ def explain_plan(
             estimate = {"importance": diff, "low": diff - half, "high": diff + half,
                         "rollouts": config.monte_carlo_rollouts}
         scenes.append(Scene(step=t + 1, transition=transition, concept=concept.to_dict(),
-                            importance=importance, important=importance > config.threshold,
-                            baseline_importance=baseline, monte_carlo=estimate))
+                            importance=importance,
+                            important=importance > config.threshold * best,
+                            baseline_importance=baseline,
+                            importance_policy=measured["policy"],
+                            importance_replan=measured["replan"], measure=config.measure,
+                            best_reward=best, monte_carlo=estimate))
     return scenes
 
 
@@ -183,5 +207,6 @@ def concept_realizer(concept: ActionConcept, view: SubjectiveView
 
 
 __all__ = ["ActionConcept", "ImportanceConfig", "RewardModel", "SubjectiveView",
-           "explain_plan", "action_concept", "concept_realizer", "concept_importance", "shap_importance",
+           "explain_plan", "action_concept", "concept_realizer", "concept_importance",
+           "optimal_expected_reward", "replan_importance", "shap_importance",
            "step_feature_importance"]

@@ -41,6 +41,37 @@ def keydoor_sections(results: dict, out: Path) -> list[Section]:
     return sections
 
 
+#: the importance measures of results.json's scenes, as the scene table heads them
+MEASURES = {"policy": "own policy (Eq. C.3)", "replan": "re-planned"}
+
+
+def scene_table(scenes: list[dict]) -> list[str]:
+    """The plan's scenes with both importance measures, and a note on which one marks a
+    scene important (and against what)."""
+    def number(value):
+        return None if value is None else float(value)
+
+    measure = scenes[0].get("measure", "policy")
+    headers = ["step", "action", "concept"] + [
+        f"importance: {label}" + (" *" if name == measure else "")
+        for name, label in MEASURES.items()] + ["Monte Carlo 95% (own policy)",
+                                                "2021 baseline", "important"]
+    rows = [(s["step"], s["action"], s["concept"]["name"],
+             number(s.get("importance_policy", s["importance"])),
+             number(s.get("importance_replan")),
+             "" if not s["monte_carlo"] else
+             f"{s['monte_carlo']['low']:.3f} .. {s['monte_carlo']['high']:.3f}",
+             float(s["baseline_importance"]), "yes" if s["important"] else "")
+            for s in scenes]
+    best = scenes[0].get("best_reward")
+    note = ("* marks the measure that decides “important”: blocking the scene's concept costs "
+            "more than the threshold's share of the best reward reachable from the query state"
+            + ("" if best is None else f" ({float(best):.3f})") + ". "
+            "Own policy: what the agent's policy loses with the concept blocked; re-planned: "
+            "what an optimal plan around the block loses.")
+    return [table(headers, rows), paragraph(note, "note")]
+
+
 def scenario_sections(scenario: dict, out: Path) -> list[Section]:
     blocks = [figure(out / scenario["start_image"], "the room at the query state", 224)]
     if scenario["query"]:
@@ -56,14 +87,7 @@ def scenario_sections(scenario: dict, out: Path) -> list[Section]:
                             [("true", room(user["true"]), "")] + estimates))
     scenes = scenario.get("scenes", [])
     if scenes:
-        blocks.append(table(
-            ["step", "action", "concept", "importance", "Monte Carlo 95%", "2021 baseline",
-             "important"],
-            [(s["step"], s["action"], s["concept"]["name"], float(s["importance"]),
-              "" if not s["monte_carlo"] else
-              f"{s['monte_carlo']['low']:.3f} .. {s['monte_carlo']['high']:.3f}",
-              float(s["baseline_importance"]), "yes" if s["important"] else "")
-             for s in scenes]))
+        blocks.extend(scene_table(scenes))
     boxes = []
     for name in CONDITIONS:
         condition = scenario.get("conditions", {}).get(name)
