@@ -63,6 +63,9 @@ class SubjectiveView(Protocol):
     #: features that mark the phase of the task; SHAP's background of a step is drawn from
     #: states in the phase of its start or end (empty: the whole world model)
     context_features: Sequence[str]
+    #: features that are the frame of the view rather than something in it (the agent's
+    #: heading): SHAP holds them at the explained state's value, so no concept is about them
+    frame_features: Sequence[str]
 
     def features(self, states: Sequence[State]) -> np.ndarray: ...
 
@@ -170,8 +173,11 @@ def step_feature_importance(policy: Policy, view: SubjectiveView, features: np.n
     in the phase of ``s_t`` or of ``s_{t+1}`` (equal on ``view.context_features``): a step
     that changes the phase (taking the key) still sees that feature matter, one inside a
     phase sees what it is about. One seeded background per combination of phases.
+    ``view.frame_features`` (the agent's heading) are held at each explained state's value:
+    the frame the other features are measured in, not a player.
     """
     context = [view.feature_names.index(n) for n in view.context_features]
+    frame = [view.feature_names.index(n) for n in view.frame_features]
     phase_of_node = [tuple(row) for row in model_features[:, context]]
 
     def policy_on_features(batch: np.ndarray) -> np.ndarray:
@@ -187,7 +193,8 @@ def step_feature_importance(policy: Policy, view: SubjectiveView, features: np.n
             backgrounds[phases] = model_features[[pool[i] for i in sorted(picked)]]
         rows = [t, t + 1] if t + 1 < len(actions) else [t]
         values = np.abs(shap_importance(policy_on_features, backgrounds[phases],
-                                        features[rows], [actions[r] for r in rows]))
+                                        features[rows], [actions[r] for r in rows],
+                                        fixed=frame))
         after = values[1] if len(rows) == 2 else np.zeros(features.shape[1])
         result.append((values[0], after))
     return result
