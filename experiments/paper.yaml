@@ -24,7 +24,11 @@ scenarios:
     user_model:
       family: key
       true_layout: {keys: [[3, 5]], door: [4, 4]}
-      queries: ["why not forward at (1,3) facing south?", "why not right at (1,5) facing south?"]
+      # The second query was "right" until issue 12: from (1,5) facing south, turning left
+      # faces the key at (3,5), so "right" contradicted this user's own map. "left" is optimal
+      # there in the agent's room too: it rules maps out but says nothing of their sizes, and
+      # six of the fifteen fit both queries, as an odd scenario should.
+      queries: ["why not forward at (1,3) facing south?", "why not left at (1,5) facing south?"]
   - id: s2-key-moved
     layout: {keys: [[1, 5]], door: [3, 3], agent: [1, 1, 1]}
     user_model:

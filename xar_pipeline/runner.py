@@ -364,7 +364,7 @@ def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, che
 
 def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: int) -> dict:
     """Stage 2 for one scenario: which candidate room the user holds, by the manifest's method
-    (``estimated``), and by each method beside it: CAV, consistent CAV and AND-search."""
+    (``estimated``), and by each method beside it: CAV, posterior and AND-search."""
     layout, spec = manifest.layout(scenario), scenario.user_model
     room = layout.room
     queries = [parse_query(text, room) for text in spec.queries]
@@ -385,7 +385,7 @@ def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: 
             "correct": is_true(estimate.estimated), "method": estimate.method,
             "family": spec.family, "n_candidates": len(estimate.candidates),
             "queries": [q.to_dict() for q in queries],
-            "cav": result(estimate.cav), "consistent": result(estimate.consistent),
+            "cav": result(estimate.cav), "posterior": result(estimate.posterior),
             "and_search": result(estimate.and_search)}
 
 

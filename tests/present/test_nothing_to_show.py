@@ -82,9 +82,9 @@ def test_the_report_shows_the_sentence_of_a_condition_without_panels(tmp_path):
 def test_the_user_model_table_names_the_estimate_used(tmp_path):
     Image.new("RGB", (4, 4), "white").save(tmp_path / "start.png")
     a, b = {"keys": [[1, 1]], "door": [2, 2]}, {"keys": [[1, 3]], "door": [2, 2]}
-    user = {"estimated": b, "true": b, "correct": True, "method": "consistent",
+    user = {"estimated": b, "true": b, "correct": True, "method": "posterior",
             "cav": {"estimated": a, "correct": False},
-            "consistent": {"estimated": b, "correct": True},
+            "posterior": {"estimated": b, "correct": True},
             "and_search": {"estimated": None, "correct": False}}
     page = render("t", scenario_sections({"id": "s", "start_image": "start.png", "query": [],
                                           "user_model": user}, tmp_path))

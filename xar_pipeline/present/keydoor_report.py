@@ -18,7 +18,7 @@ CONDITION_TITLES = {
 PANEL_WIDTH = 112
 #: the user-model estimates of results.json, in the order the report lists them
 USER_MODEL_METHODS = (("cav", "Graph2Vec + CAV (the paper's)"),
-                      ("consistent", "Graph2Vec + CAV among the maps the queries allow"),
+                      ("posterior", "most probable map given the queries (CAV breaks ties)"),
                       ("and_search", "AND-search baseline"))
 
 

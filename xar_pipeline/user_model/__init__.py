@@ -2,8 +2,8 @@
 
 :func:`estimate_from_queries` is the entry: Graph2Vec embeddings of candidate world models and
 of the agent's own, a concept activation vector per query, the agent's embedding moved along
-them, the nearest candidate (``method: cav``), or the nearest among the candidates that agree
-with the queries (``method: consistent``); the AND-search baseline beside them.
+them, the nearest candidate (``method: cav``); the most probable candidate given the queries,
+the moved point breaking ties (``method: posterior``); the AND-search baseline beside them.
 """
 
 from __future__ import annotations
@@ -21,11 +21,13 @@ from xar_pipeline.user_model.cav import (
     Query,
     check_query,
     concept_activation_vector,
+    discriminating_queries,
+    optimal_first_actions,
     parse_query,
     query_labels,
 )
 from xar_pipeline.user_model.embed import WorldModelEmbedder, keydoor_state_label, labelled_graph
-from xar_pipeline.user_model.estimate import consistent_estimate, estimate_user_model
+from xar_pipeline.user_model.estimate import estimate_user_model, posterior_estimate
 from xar_pipeline.world_model import enumerate_world_model
 
 
@@ -39,9 +41,12 @@ class UserModelConfig:
     # every candidate, so that one query's step rarely leaves it (see README).
     own_model: str = field(default="ideal", metadata={"choices": ("ideal", "learned")})
     # Which estimate the study uses. "cav": the paper's, the candidate nearest to the moved
-    # point, which can contradict a query that another candidate satisfies; "consistent": the
-    # nearest among the candidates the queries allow (one AND-search could draw, when any is).
-    method: str = field(default="consistent", metadata={"choices": ("cav", "consistent")})
+    # point, which can contradict a query that another candidate satisfies. "posterior" (the
+    # default): the most probable candidate given the queries, the moved point breaking ties;
+    # it never picks a candidate that contradicts a query while one consistent with all of
+    # them exists, and it is at least as often right as AND-search's draw among those for
+    # every family and number of queries (benchmarks/user_model_accuracy.py); CAV is not.
+    method: str = field(default="posterior", metadata={"choices": ("cav", "posterior")})
 
 
 @dataclass(frozen=True)
@@ -52,7 +57,7 @@ class UserModelEstimate:
     estimated: int
     method: str
     cav: int
-    consistent: int
+    posterior: int
     and_search: int | None
 
 
@@ -87,14 +92,18 @@ def estimate_from_queries(
     own = embedding[-1] if config.own_model == "learned" else embedding[0]
     labels = [query_labels(candidates, q) for q in queries]
     cavs = [concept_activation_vector(candidate_embeddings, l, seed) for l in labels]
+    # the likelihoods are judged against the agent's room, which the user asks about
+    surprising = [q.action not in optimal_first_actions(room, q.state) for q in queries]
+    sizes = np.array([len(discriminating_queries(c, room)) for c in candidates])
     estimates = {"cav": estimate_user_model(own, candidate_embeddings, cavs),
-                 "consistent": consistent_estimate(own, candidate_embeddings, cavs, labels)}
+                 "posterior": posterior_estimate(own, candidate_embeddings, cavs, labels,
+                                                 surprising, sizes)}
     return UserModelEstimate(
         candidates=tuple(candidates), estimated=estimates[config.method], method=config.method,
-        cav=estimates["cav"], consistent=estimates["consistent"],
+        cav=estimates["cav"], posterior=estimates["posterior"],
         and_search=and_search(labels, np.random.default_rng(seed)) if labels else None)
 
 
 __all__ = ["FAMILIES", "Query", "UserModelConfig", "UserModelEstimate", "and_search",
-           "candidate_graphs", "candidate_layouts", "check_query", "consistent_estimate",
-           "estimate_from_queries", "parse_query"]
+           "candidate_graphs", "candidate_layouts", "check_query", "discriminating_queries",
+           "estimate_from_queries", "parse_query", "posterior_estimate"]

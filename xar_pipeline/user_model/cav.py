@@ -4,6 +4,10 @@ A query says "action a should be chosen in state s" (§IV-B step 2). Its concept
 candidate world models in which ``a`` is an optimal first action at ``s`` (by planning on that
 candidate), against those in which it is not. The CAV is the unit normal of a linear
 classifier separating the two groups in the embedding space.
+
+A user who holds candidate ``c`` and asks about the agent's room asks about an action that is
+optimal in ``c`` but not in the agent's room: a *discriminating* query of ``c``
+(:func:`discriminating_queries`); how many ``c`` has is what the posterior estimate weighs.
 """
 
 from __future__ import annotations
@@ -88,15 +92,37 @@ def check_query(query: Query, layout: KeyDoorLayout) -> Query:
 def optimal_first_actions(layout: KeyDoorLayout, state: State) -> set[str]:
     """The actions that start a shortest way to the goal from ``state`` in ``layout``;
     empty if ``state`` is not a state of that layout or the goal cannot be reached."""
-    distance = distances_to_goal(layout)
-    if state not in distance:
-        return set()
-    best = {}
-    for a, name in enumerate(ACTION_NAMES):
-        nxt, reached = transition(layout, state, a)
-        best[name] = 1 if reached else 1 + distance.get(nxt, np.inf)
-    shortest = min(best.values())
-    return {name for name, steps in best.items() if steps == shortest and np.isfinite(steps)}
+    return set(optimal_actions(layout).get(state, ()))
+
+
+_OPTIMAL: dict[KeyDoorLayout, dict[State, frozenset[str]]] = {}
+
+
+def optimal_actions(layout: KeyDoorLayout) -> dict[State, frozenset[str]]:
+    """:func:`optimal_first_actions` of every state from which ``layout``'s goal can be
+    reached, computed once per layout (the likelihoods ask for every state of every
+    candidate)."""
+    if layout not in _OPTIMAL:
+        distance = distances_to_goal(layout)
+        table = {}
+        for state in distance:
+            steps = {}
+            for a, name in enumerate(ACTION_NAMES):
+                nxt, reached = transition(layout, state, a)
+                steps[name] = 1 if reached else 1 + distance.get(nxt, np.inf)
+            shortest = min(steps.values())
+            table[state] = frozenset(name for name, n in steps.items()
+                                     if n == shortest and np.isfinite(n))
+        _OPTIMAL[layout] = table
+    return _OPTIMAL[layout]
+
+
+def discriminating_queries(true: KeyDoorLayout, own: KeyDoorLayout) -> list[Query]:
+    """The queries a user who holds ``true`` would ask about the agent's room ``own``: a state
+    of both and an action optimal there in ``true`` but not in ``own``; sorted."""
+    mine, theirs = optimal_actions(own), optimal_actions(true)
+    return [Query(s, a) for s in sorted(theirs.keys() & mine.keys())
+            for a in sorted(theirs[s] - mine[s])]
 
 
 _DISTANCES: dict[KeyDoorLayout, dict[State, int]] = {}
