@@ -55,7 +55,9 @@ def test_same_relation_at_two_places_gives_the_same_concept():
     second, _, features = step_concept(layout, (1, 4, 0, 0, 0), Action.forward)
     assert first == second
     assert first.name == "move toward the key"
-    assert first.changes == (("key_ahead", 2.0, 1.0), ("key_right", 0.0, 0.0))
+    # the key's cell: where it lies and whether it is held, as one thing
+    assert first.changes == (("key_ahead", 2.0, 1.0), ("key_right", 0.0, 0.0),
+                             ("holding_key", 0.0, 0.0))
     assert second.realized_by(*features, view.feature_names)
 
 
@@ -66,6 +68,23 @@ def test_only_important_changed_features_enter_the_concept():
                              names, 0.4, lambda c, b, a: "x")
     # a: changed, 1.0 > 0.4 * 2.0; b: changed but 0.5 < 0.8; c: important but unchanged
     assert concept.changes == (("a", 0.0, 1.0),)
+
+
+def test_opening_the_door_is_about_the_door_even_when_its_place_matters_most():
+    """The door's cell counts as one thing: its place and whether it is open. A policy that
+    opens because the door lies ahead credits the door's place, not its state; the step
+    still has the concept of opening that door."""
+    layout = KeyDoorLayout(7, ((1, 1),), (4, 3))
+    view = KeyDoorView(layout)
+    state = (3, 3, 0, 1, 0)  # west of the door, facing it, holding the key
+    before, after = view.features([state, transition(layout, state, Action.open)[0]])
+    weight = dict.fromkeys(view.feature_names, 0.05) | {"door_ahead": 1.0, "door_right": 0.3}
+    importance = np.array([weight[n] for n in view.feature_names])
+    concept = action_concept(before, after, importance, np.zeros_like(importance),
+                             view.feature_names, 0.8, view.name, view.feature_groups)
+    assert concept.name == "open the door"
+    assert concept.changes == (("door_ahead", 1.0, 1.0), ("door_right", 0.0, 0.0),
+                               ("door_open", 0.0, 1.0))
 
 
 @pytest.mark.parametrize("changes, before, after, name", [

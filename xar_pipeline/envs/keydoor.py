@@ -383,9 +383,11 @@ class KeyDoorView:
 
     layout: KeyDoorLayout
     feature_names: tuple[str, ...] = SUBJECTIVE_FEATURES
-    #: an object's position is one thing to the agent: both coordinates enter a concept
+    #: an object is one thing to the agent, as one cell of the egocentric view shows it:
+    #: where it lies and its state (the door open, the key held) enter a concept together
     feature_groups: tuple[tuple[str, ...], ...] = (
-        ("key_ahead", "key_right"), ("door_ahead", "door_right"), ("goal_ahead", "goal_right"))
+        ("key_ahead", "key_right", "holding_key"), ("door_ahead", "door_right", "door_open"),
+        ("goal_ahead", "goal_right"))
     #: the task's phases: before the key, with the key, through the open door
     context_features: tuple[str, ...] = ("holding_key", "door_open")
     #: the heading is the frame of the view, not a thing in it: the paper's egocentric 7x7
