@@ -30,9 +30,9 @@ time-weighted reward of a shortest way to the goal): what a threshold is chosen 
 User model: per room and family, up to ``--truths`` candidates other than the room itself are
 taken in turn as the user's true map; a query is discriminating (optimal in the true room, not
 in the agent's). "identifying": one query that only the true map is consistent with; "k=1..3":
-k queries each consistent with more than one candidate. Accuracy of the CAV estimate,
-AND-search, and those of the package's newer estimates it has (``consistent_estimate``,
-``posterior_estimate``).
+k queries each consistent with more than one candidate. Accuracy of the paper's CAV estimate,
+AND-search (as drawn, and its exact expectation over the draw: 1 / the number of consistent
+candidates) and the posterior estimate (``user_model.method: posterior``, the default).
 
 Same arguments, same numbers: every draw is seeded by the training seed and the room's index,
 so the first rooms of a long run are the rooms of a short one.
@@ -70,26 +70,10 @@ from xar_pipeline.runner import (
     training_fingerprint,
 )
 from xar_pipeline.user_model import FAMILIES, and_search, candidate_graphs, candidate_layouts
-from xar_pipeline.user_model import estimate
-from xar_pipeline.user_model.cav import (
-    Query,
-    concept_activation_vector,
-    distances_to_goal,
-    optimal_first_actions,
-    query_labels,
-)
+from xar_pipeline.user_model.cav import concept_activation_vector, discriminating_queries, query_labels
 from xar_pipeline.user_model.embed import WorldModelEmbedder
+from xar_pipeline.user_model.estimate import estimate_user_model, posterior_estimate
 from xar_pipeline.world_model import enumerate_world_model, save_experience
-
-try:  # moving into the package (issue 12); before that, as benchmarks/user_model_accuracy.py has it
-    from xar_pipeline.user_model.cav import discriminating_queries
-except ImportError:
-    def discriminating_queries(true: KeyDoorLayout, own: KeyDoorLayout) -> list[Query]:
-        """What a user holding ``true`` would say: an action optimal at a state in ``true``
-        but not in the agent's room ``own``."""
-        states = sorted(set(distances_to_goal(true)) & set(distances_to_goal(own)))
-        return [Query(s, a) for s in states for a in sorted(optimal_first_actions(true, s))
-                if a not in optimal_first_actions(own, s)]
 
 MANIFEST = Path("experiments/paper.yaml")
 FULL = {"seeds": [0, 1, 2, 3, 4], "rooms": 20, "queries": 2, "truths": 4}
@@ -98,7 +82,7 @@ MAX_QUERIES = 3  # k = 1..3 non-identifying queries
 #: the importance measures a scene may carry: the chosen one, and each one by name
 MEASURES = {"chosen": "importance", "policy": "importance_policy", "replan": "importance_replan"}
 STEP_KINDS = ("key", "door", "goal", "plain before key", "other")
-METHOD_ORDER = ("CAV", "AND-search", "consistent", "posterior")
+METHOD_ORDER = ("CAV", "AND-search drawn", "AND-search expected", "posterior")
 PLAIN_MOVES = ("forward", "left", "right")
 
 
@@ -201,14 +185,14 @@ class StepRecord:
     kind: str
     important: bool
     concept: str
-    measures: dict[str, float]  # by MEASURES' names, those the scene carries
+    measures: dict[str, float]  # by MEASURES' names
 
 
 @dataclass(frozen=True)
 class PlanRecord:
     room: str
     start: tuple
-    best_reward: float  # the reward of a shortest way from the start to the goal
+    best_reward: float  # V*(start): the best reward reachable from the start
     steps: tuple[StepRecord, ...]
 
     def first(self, kind: str) -> StepRecord | None:
@@ -233,9 +217,8 @@ def step_kinds(transitions) -> list[str]:
 
 
 def scene_measures(scene) -> dict[str, float]:
-    """Each importance measure the scene carries (the package may add measures)."""
-    values = {name: getattr(scene, attribute, None) for name, attribute in MEASURES.items()}
-    return {name: float(v) for name, v in values.items() if v is not None}
+    """Each importance measure of the scene, by name."""
+    return {name: float(getattr(scene, attribute)) for name, attribute in MEASURES.items()}
 
 
 def explain_room(manifest, agent, room: KeyDoorLayout, n_queries: int, config: ImportanceConfig,
@@ -259,18 +242,11 @@ def explain_room(manifest, agent, room: KeyDoorLayout, n_queries: int, config: I
         scenes = explain_plan(steps, agent, KeyDoorView(room), world_model, ACTION_NAMES,
                               rewards, config, explain_seed)
         records.append(PlanRecord(
-            room.layout_id, start, best_reward(scenes, room, start, rewards),
+            room.layout_id, start, scenes[0].best_reward,
             tuple(StepRecord(kind, bool(scene.important), scene.concept["name"],
                              scene_measures(scene))
                   for kind, scene in zip(step_kinds(steps), scenes))))
     return records, failed
-
-
-def best_reward(scenes, room: KeyDoorLayout, start: tuple, rewards) -> float:
-    """The best reward reachable from ``start``: as the scenes give it, or else the
-    time-weighted reward of a shortest way to the goal."""
-    given = getattr(scenes[0], "best_reward", None) if scenes else None
-    return given if given is not None else rewards.time_weight(distances_to_goal(room)[start])
 
 
 def plain_over_key(record: PlanRecord, measure: str) -> float | None:
@@ -333,37 +309,23 @@ def kind_distribution(records: Sequence[PlanRecord]) -> list[list]:
 class Trial:
     family: str
     queries: str  # "identifying" or "k=<n>"
-    correct: dict[str, bool]  # method -> estimate was the true map
-
-
-def newer_estimates() -> dict[str, Callable]:
-    """The package's newer estimates, those it has, each as ``f(embeddings, cavs, labels,
-    sizes) -> index`` (``sizes``: each candidate's number of discriminating queries)."""
-    def consistent(embeddings, cavs, labels, sizes):
-        return estimate.consistent_estimate(embeddings[0], embeddings, cavs, labels)
-
-    def posterior(embeddings, cavs, labels, sizes):
-        # every query is a discriminating one: surprising in the agent's room
-        return estimate.posterior_estimate(embeddings[0], embeddings, cavs, labels,
-                                           [True] * len(labels), sizes)
-
-    return {name: method for name, method in (("consistent", consistent),
-                                              ("posterior", posterior))
-            if hasattr(estimate, f"{name}_estimate")}
-
-
-NEWER_ESTIMATES = newer_estimates()
+    correct: dict[str, float]  # method -> how right it was (1 or 0; an expectation for one)
 
 
 def method_estimates(embeddings: np.ndarray, labels: list[np.ndarray], sizes: np.ndarray,
-                     rng: np.random.Generator) -> dict[str, int | None]:
-    """Each method's index of the user's map, from the queries' labels over the candidates."""
+                     truth: int, rng: np.random.Generator) -> dict[str, float]:
+    """How right each method is about the user's map ``truth``, from the queries' labels over
+    the candidates: 1 or 0, and for AND-search also its exact expectation over its draw
+    (1 / the number of consistent candidates), free of the draw's noise."""
     cavs = [concept_activation_vector(embeddings, l) for l in labels]
-    estimates = {"CAV": estimate.estimate_user_model(embeddings[0], embeddings, cavs),
-                 "AND-search": and_search(labels, rng)}
-    for name, method in NEWER_ESTIMATES.items():
-        estimates[name] = method(embeddings, cavs, labels, sizes)
-    return estimates
+    consistent = np.flatnonzero(np.logical_and.reduce(np.asarray(labels), axis=0))
+    # every query here is a discriminating one: not optimal in the agent's room
+    surprising = [True] * len(labels)
+    return {"CAV": float(estimate_user_model(embeddings[0], embeddings, cavs) == truth),
+            "AND-search drawn": float(and_search(labels, rng) == truth),
+            "AND-search expected": float(truth in consistent) / max(len(consistent), 1),
+            "posterior": float(posterior_estimate(embeddings[0], embeddings, cavs, labels,
+                                                  surprising, sizes) == truth)}
 
 
 def query_sets(labels: list[np.ndarray], rng: np.random.Generator
@@ -396,8 +358,8 @@ def user_model_trials(room: KeyDoorLayout, n_truths: int, rng: np.random.Generat
         for truth in sorted(rng.permutation(np.arange(1, len(candidates)))[:n_truths]):
             labels = [query_labels(candidates, q) for q in pools[truth]]
             for name, chosen in query_sets(labels, rng).items():
-                estimates = method_estimates(embeddings, chosen, sizes, rng)
-                trials.append(Trial(family, name, {m: e == truth for m, e in estimates.items()}))
+                trials.append(Trial(family, name,
+                                    method_estimates(embeddings, chosen, sizes, truth, rng)))
     return trials
 
 
@@ -532,9 +494,6 @@ def print_report(results: list[SeedResult], args, config: ImportanceConfig,
                  seconds: float) -> None:
     print(f"seeds {args.seeds}, {args.rooms} rooms a seed, {args.queries} queries a room, "
           f"up to {args.truths} true maps a room and family; {config}")
-    missing = [m for m in ("consistent", "posterior") if m not in NEWER_ESTIMATES]
-    print(f"user-model methods: {', '.join(['CAV', 'AND-search', *NEWER_ESTIMATES])}"
-          + (f" (not in the package: {', '.join(missing)})" if missing else "") + "\n")
     print("## Seeds\n\n" + seeds_table(results) + "\n")
     for r in results:
         for room, start in r.failed:
