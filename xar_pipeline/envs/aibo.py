@@ -169,7 +169,11 @@ class Survival:
 
 
 class SurvivalEnv(FiniteMDPEnv):
-    """A gymnasium env of one :class:`Survival` MDP; see the module docstring for its spec."""
+    """A gymnasium env of one :class:`Survival` MDP; see the module docstring for its spec.
+
+    The defaults are the paper's (experiments/aibo_survival.yaml): the drains and reward of
+    :class:`Survival`, episodes truncated after 1000 steps.
+    """
 
     action_names = SURVIVAL_ACTIONS
 
@@ -265,6 +269,12 @@ class SimulatedUser:
         return self.favourite_seconds if favourite else self.liked_seconds
 
 
+#: The first of the study's simulated users (experiments/aibo_preferences.yaml, user A): the
+#: user a default :class:`PreferenceEnv` (``gymnasium.make("xar/AiboPreferences-v0")``) plays
+#: with.
+DEFAULT_USER = SimulatedUser("A", ("shake", "turn", "follow"))
+
+
 @dataclass(frozen=True)
 class Preferences:
     """The preferences MDP of §IV-B for one user; see the module docstring for its spec.
@@ -305,13 +315,17 @@ class Preferences:
 
 class PreferenceEnv(gym.Env):
     """A gymnasium env of one user's :class:`Preferences`, with the user's session clock; see
-    the module docstring for its spec."""
+    the module docstring for its spec.
+
+    The defaults are the study's (experiments/aibo_preferences.yaml): user A
+    (:data:`DEFAULT_USER`), a 120-minute session, 270 s for an ignored behaviour.
+    """
 
     metadata = {"render_modes": []}
     action_names = BEHAVIOURS
 
-    def __init__(self, mdp: Preferences, session_seconds: float = 1800.0,
-                 ignored_seconds: float = 270.0):
+    def __init__(self, mdp: Preferences = Preferences(DEFAULT_USER),
+                 session_seconds: float = 120 * 60.0, ignored_seconds: float = 270.0):
         self.mdp = mdp
         self.session_seconds = session_seconds
         self.ignored_seconds = ignored_seconds

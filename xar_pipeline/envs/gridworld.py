@@ -210,7 +210,12 @@ def state_label(state: State) -> str:
 
 
 class GridWorldEnv(FiniteMDPEnv):
-    """A gymnasium env of one :class:`GridWorld`; see the module docstring for its spec."""
+    """A gymnasium env of one :class:`GridWorld`; see the module docstring for its spec.
+
+    The default is the talk's deterministic task (``xar/GridWorld-v0``);
+    ``GridWorldEnv(GridWorld(slip=0.2))`` is its stochastic one (``xar/GridWorldStochastic-v0``,
+    the slip of experiments/cruz_gridworld.yaml). Episodes are truncated after 100 steps.
+    """
 
     action_names = ACTION_NAMES
 
