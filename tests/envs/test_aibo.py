@@ -2,6 +2,7 @@
 
 from collections import Counter
 
+import gymnasium
 import numpy as np
 import pytest
 
@@ -192,6 +193,24 @@ def test_user_problems_name_the_field():
         "dislikes"]
 
 
+def spec_session(seed, session_seconds, ignored_seconds):
+    """The session the test below plays (shake, or turn while shaking), drawn from the module
+    docstring's spec with the generator ``reset(seed=seed)`` makes: per step one uniform draw
+    for liked (below the user's like probability), and if liked one more for the stroking
+    time, ``mean * (0.5 + u)``. Returns the ``0.5 + u`` of every stroke and the ignored count."""
+    rng, _ = gymnasium.utils.seeding.np_random(seed)
+    state, elapsed, stroked, ignored = NOT_ACTING, 0.0, [], 0
+    while elapsed < session_seconds:
+        action = SHAKE if state != SHAKING else TURN
+        if rng.random() < USER_A.like_probability(state, action):
+            stroked.append(0.5 + rng.random())
+            elapsed += USER_A.mean_seconds(state, action) * stroked[-1]
+            state = (action + 1,)
+        else:
+            ignored, elapsed, state = ignored + 1, elapsed + ignored_seconds, NOT_ACTING
+    return stroked, ignored
+
+
 def test_preference_env_sessions_and_strokes():
     env = PreferenceEnv(Preferences(USER_A), session_seconds=3000.0, ignored_seconds=270.0)
     obs, info = env.reset(seed=0)
@@ -213,7 +232,10 @@ def test_preference_env_sessions_and_strokes():
             obs, info = env.reset()
         assert list(info["action_mask"]) == list(allowed_actions(env.state))
         assert truncated == (not terminated and env.session_over)
-    assert len(stroked) > 5 and all(0.5 <= x <= 1.5 for x in stroked) and ignored > 0
+    assert all(0.5 <= x <= 1.5 for x in stroked)
+    expected_stroked, expected_ignored = spec_session(0, 3000.0, 270.0)
+    assert stroked == pytest.approx(expected_stroked) and ignored == expected_ignored == 4
+    assert len(stroked) == 9
     env.start_session()
     assert not env.session_over and env.elapsed == 0.0
     env.state = SHAKING
@@ -235,8 +257,6 @@ def test_two_preference_envs_with_one_seed_agree_step_by_step():
 
 
 def test_registered_with_gymnasium():
-    import gymnasium
-
     from xar_pipeline.envs import AIBO_PREFERENCES_ID, AIBO_SURVIVAL_ID
 
     survival = gymnasium.make(AIBO_SURVIVAL_ID, max_steps=10)

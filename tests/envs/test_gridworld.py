@@ -94,7 +94,7 @@ def test_impossible_worlds_name_the_field():
 
 def test_a_goal_cut_off_names_what_cuts_it_off():
     line = dict(width=3, height=1, start=(0, 0), goal=(2, 0))
-    # Before, every case blamed the walls, even "walls: got []".
+    # The aversive cell alone cuts the line off, and there are no walls: only it is named.
     assert GridWorld(**line, aversive=((1, 0),)).problems() == [
         ("aversive", "got [[1, 0]]; the goal cannot be reached from the start without entering "
                      "an aversive cell, which ends the episode")]

@@ -123,7 +123,18 @@ def test_renders_headless(tiny_layout):
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (5 * 32, 5 * 32, 3)
-    assert frame.std() > 0
+
+    def centre(x, y):
+        return tuple(int(c) for c in frame[y * 32 + 16, x * 32 + 16])
+
+    # MiniGrid's colours: walls (100, 100, 100), floor black, the goal (0, 255, 0), the key
+    # (255, 255, 0), the agent (255, 0, 0). The cells the agent sees (facing north from (1,2):
+    # x 0..2, y 0..2) are lightened 30 % towards white, truncated: 100 -> 146, 0 -> 76.
+    assert centre(4, 4) == (100, 100, 100) and centre(0, 0) == (146, 146, 146)
+    assert centre(3, 3) == (0, 255, 0)       # the goal, behind the dividing wall: unseen
+    assert centre(1, 3) == (0, 0, 0)         # the floor behind the agent: unseen
+    assert centre(1, 1) == (255, 255, 76)    # the key, seen
+    assert centre(1, 2) == (255, 76, 76)     # the agent, in its own view
 
 
 @pytest.mark.parametrize("layout, field", [

@@ -60,7 +60,10 @@ def test_steel_with_one_treatment_and_ties_is_scipys_mann_whitney():
     (result,) = steel_test({"c": control, "t": treated}, "c").values()
     expected = stats.mannwhitneyu(treated, control, method="asymptotic", use_continuity=False)
     assert result.p_value == pytest.approx(expected.pvalue, abs=1e-9)
-    assert result.statistic > 0  # the treatment ranks above the control
+    # The standardized rank sum of the treatment, by hand: its ranks 3, 6.5, 9.5, 9.5, 11.5,
+    # 11.5, 13, 15, 15 sum to 94.5 against 9 * 17 / 2 = 76.5; tie groups of 3, 4, 2, 2, 3 give
+    # sum(t^3 - t) = 120, so the variance is 7 * 9 / 12 * (17 - 120 / (16 * 15)) = 86.625.
+    assert result.statistic == pytest.approx(18 / np.sqrt(86.625), abs=1e-12)
 
 
 def test_steel_adjusts_for_several_treatments_as_the_joint_normal_says():
@@ -143,6 +146,9 @@ def test_wilson_interval_of_a_known_share():
     assert (interval.low, interval.high) == (pytest.approx(0.39678, abs=1e-5),
                                              pytest.approx(0.89221, abs=1e-5))
     every = mean_interval([1, 1, 1, 1], method="wilson")
-    assert every.high == pytest.approx(1.0) and 0.4 < every.low < 1.0  # a width, inside [0, 1]
+    # 4 of 4: the centre and the half-width meet at 1 and 1 - 2 z^2/8 / (1 + z^2/4), so
+    # low = 1 / (1 + z^2 / 4) = 4 / (4 + z^2) = 0.5101 at z = 1.96.
+    z = stats.norm.ppf(0.975)
+    assert every.high == pytest.approx(1.0) and every.low == pytest.approx(4 / (4 + z ** 2))
     with pytest.raises(ValueError, match="0/1"):
         mean_interval([1, 2], method="wilson")

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorEnv, KeyDoorView
+from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorEnv, KeyDoorView, transition
 from xar_pipeline.importance.ate import (
     MarkovChainModel,
     blocked_actions,
@@ -60,6 +60,24 @@ def test_random_search_baseline_of_the_toy_mdp_by_hand():
         0.5)
 
 
+def uniform_reward_by_stepping(layout, horizon):
+    """E[1 - 0.9 t / horizon at the goal] of uniformly random actions from the start, by pushing
+    the state distribution forward through the env's own ``transition``: no world model, no
+    Markov chain."""
+    probs, total = {layout.start_states()[0]: 1.0}, 0.0
+    for t in range(1, horizon + 1):
+        after = {}
+        for state, p in probs.items():
+            for action in range(5):
+                nxt, reached_goal = transition(layout, state, action)
+                if reached_goal:
+                    total += p / 5 * (1 - 0.9 * t / horizon)
+                else:
+                    after[nxt] = after.get(nxt, 0.0) + p / 5
+        probs = after
+    return total
+
+
 class UniformPolicy:
     n_actions = 5
 
@@ -91,4 +109,6 @@ def test_exact_importance_lies_in_the_monte_carlo_interval(tiny_layout, concept)
     for value, blocker in zip(exact, (None, realizes)):
         mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1, 2000, 0, blocker)
         assert mc.low <= value <= mc.high
-    assert exact[0] > 0.02  # the uniform policy does reach the goal in 100 steps
+    assert exact[0] == pytest.approx(uniform_reward_by_stepping(tiny_layout, 100), abs=1e-12)
+    if concept.name == "take the key":  # without the key the door stays shut
+        assert exact[1] == 0.0

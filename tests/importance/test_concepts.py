@@ -172,5 +172,10 @@ def test_a_fixed_column_is_the_frame_not_a_player():
     values = shap_importance(policy, background, rows, [0, 0], fixed=[0])
     np.testing.assert_allclose(values, [[0.0, 0.1 * 3 * (2 - 1) / 6],
                                         [0.0, 0.1 * 1 * (0 - 1) / 6]], atol=1e-9)
-    # as a player, the heading takes credit too
-    assert abs(shap_importance(policy, background, rows[:1], [0])[0, 0]) > 0.01
+    # As a player, the heading takes half the interaction's credit, by hand: with v(S) the
+    # mean of f over the background with the features in S set to the row's (3, 2),
+    # phi_heading = 1/2 [(v(h) - v()) + (v(h, pos) - v(pos))]
+    #             = 0.1 / 6 * 1/2 [(3 * 1 - 1.5 * 1) + (3 * 2 - 1.5 * 2)] = 0.0375,
+    # and the position the same (the two sum to f(row) - v() = 0.1 * (6 - 1.5) / 6).
+    np.testing.assert_allclose(shap_importance(policy, background, rows[:1], [0]),
+                               [[0.0375, 0.0375]], atol=1e-9)

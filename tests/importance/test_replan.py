@@ -264,10 +264,17 @@ def test_explain_plan_marks_scenes_by_the_chosen_measure(tiny_layout, measure):
         assert scene.importance == (scene.importance_replan if measure == "replan"
                                     else scene.importance_policy)
         assert scene.important == (scene.importance > 0.5 * best)
-        assert 0.0 <= scene.importance_replan <= best + 1e-12
         entry = scene.to_dict()
         assert {"importance", "importance_policy", "importance_replan", "measure",
                 "best_reward", "important"} <= set(entry)
+    # By hand: the plan takes 7 steps, so best = 1 - 0.9 * 7 / 100. Blocking a right turn
+    # costs two more steps (three left turns instead): 0.9 * 2 / 100. Every other step (the
+    # key, the door, the moves through the door to the goal) has no way around it in this room.
+    assert best == pytest.approx(1 - 0.9 * 7 / 100)
+    assert [s.transition.action for s in scenes] == [
+        "pickup", "right", "open", "forward", "forward", "right", "forward"]
+    assert [s.importance_replan for s in scenes] == pytest.approx(
+        [0.018 if s.transition.action == "right" else best for s in scenes])
     taking_key = [s for s in scenes if s.transition.action == "pickup"]
     assert taking_key and all(s.important for s in taking_key)
 

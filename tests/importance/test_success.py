@@ -90,7 +90,11 @@ def test_introspection_min_max_normalization_for_negative_q():
     got = introspection_success(q, 1.0, sigma=0.2, normalization="min_max", mask=mask)
     expected = 0.8 * np.array([0.0, 0.5 * np.log10(0.5) + 1, 1.0])
     np.testing.assert_allclose(got[0], expected)
-    assert got.min() >= 0 and got.max() <= 1
+    # The row outside the mask is scaled by the masked range too, (q + 1) / 2: 5 -> 3 (above
+    # the range, 0.8 * (0.5 log10 3 + 1) = 0.991, under the clip at 1), -7 -> -3 (no
+    # probability), 0.5 -> 0.75.
+    np.testing.assert_allclose(
+        got[1], 0.8 * np.array([0.5 * np.log10(3) + 1, 0.0, 0.5 * np.log10(0.75) + 1]))
     with pytest.raises(ValueError, match="positive"):
         introspection_success(q, 0.0)
 
@@ -125,7 +129,7 @@ def test_exact_success_within_a_horizon_known_answer():
 @pytest.mark.parametrize("horizon", [None, 100])
 def test_exact_success_of_a_policy_that_loops(horizon):
     # 3 x 1, goal right, no aversive state, bumping at the edges; the policy always goes left,
-    # so it sits at (0, 0) for ever: I - M was singular there (LinAlgError) before.
+    # so it sits at (0, 0) for ever: I - M is singular there, and the answer there is still 0.
     world = GridWorld(width=3, height=1, start=(0, 0), goal=(2, 0), aversive=(),
                       off_grid="stay")
     probs = np.zeros((world.n_states, 4))

@@ -43,7 +43,7 @@ def test_a_key_scene_shows_the_key_and_the_agent_only(tmp_path):
     assert has(cell(image, 1, 3), (255, 40, 40), 5)    # the user's key, crossed
     assert not has(cell(image, 2, 3), (255, 40, 40), 5)
     tinted = cell(image, 1, 5)[0, 0]                   # a floor pixel of the key's cell
-    assert tinted[1] > 40 and tinted[2] > 40 and tinted[0] < 20
+    assert tuple(tinted) == (0, 70, 70)   # 0.35 of the cyan (0, 200, 200) over black floor
 
 
 def test_a_door_scene_shows_the_door_in_its_wall_and_not_the_key(tmp_path):

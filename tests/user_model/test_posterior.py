@@ -171,11 +171,11 @@ def test_the_default_method_is_posterior_and_an_unknown_one_is_a_manifest_error(
     assert parse_manifest({"name": "t", "scenarios": [scenario]}).user_model.method == "posterior"
     assert parse_manifest({"name": "t", "scenarios": [scenario],
                            "user_model": {"method": "cav"}}).user_model.method == "cav"
-    for old in ("nearest", "consistent"):
-        with pytest.raises(ManifestError, match=rf"user_model\.method: got '{old}'; allowed: "
-                                                r"'cav', 'posterior'"):
+    for unknown in ("nearest", "consistent"):
+        with pytest.raises(ManifestError, match=rf"user_model\.method: got '{unknown}'; "
+                                                r"allowed: 'cav', 'posterior'"):
             parse_manifest({"name": "t", "scenarios": [scenario],
-                            "user_model": {"method": old}})
+                            "user_model": {"method": unknown}})
 
 
 def test_the_runner_writes_every_method_beside_the_contracts_keys():
