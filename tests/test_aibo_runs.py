@@ -8,7 +8,16 @@ from pathlib import Path
 
 import pytest
 
-from xar_pipeline.envs.aibo import BEHAVIOURS, Preferences, running
+from xar_pipeline.envs.aibo import (
+    BEHAVIOURS,
+    CHARGING,
+    DEAD,
+    SURVIVAL_ACTIONS,
+    Preferences,
+    Survival,
+    running,
+    survival_state_of_label,
+)
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.manifest import load_manifest
 from xar_pipeline.runner import run_experiment
@@ -25,6 +34,24 @@ seed: 3
 env: {id: aibo_survival, max_steps: 200}
 agent: {episodes: 100, alpha_schedule: [[50, 0.01]], eval_episodes: 2}
 """
+
+
+def paper_action(state) -> int:
+    """The paper's table: charge at 3, 2 and 1; play otherwise, and from the charger."""
+    return SURVIVAL_ACTIONS.index("play" if state[0] == CHARGING
+                                  else PAPER_TABLE[str(state[1])])
+
+
+def discounted_return(state, action_of, gamma=0.9, horizon=132) -> float:
+    """sum_t gamma^(t-1) r_t over ``horizon`` steps (gamma^132 < 1e-6, the runner's horizon)
+    of the policy ``action_of``, by backward induction on the paper's survival dynamics."""
+    mdp = Survival()
+    v = {s: 0.0 for s in mdp.states()}
+    for _ in range(horizon):
+        v = {s: sum(p * (r + (0.0 if done else gamma * v[n]))
+                    for n, p, r, done in mdp.outcomes(s, action_of(s) if s != DEAD else 0))
+             for s in v}
+    return v[state]
 
 
 def without_timings(results: dict) -> dict:
@@ -76,9 +103,18 @@ def test_survival_probability_of_success_and_importance(survival):
         for action in ("play", "charge"):
             assert success["learned_model"][state][action] == pytest.approx(
                 ideal[state][action], abs=0.05)
-    # Removing the chosen action costs; removing the other (in effect never taken) does not.
-    assert importance["P2"]["charge"] > 100 and importance["P2"]["play"] == 0.0
-    assert importance["P9"]["play"] > 0 and importance["P9"]["charge"] == 0.0
+    # Removing the chosen action costs what a backward induction over the true dynamics says
+    # (the acting policy is the paper's table, asserted above, in effect greedy: its Q-values
+    # lie far apart); removing the other (in effect never taken) costs nothing. From P0 by
+    # hand: playing earns 100 and stays at 0 with 0.1, so 100 / (1 - 0.9 * 0.1); charging dies.
+    assert importance["P0"]["play"] == pytest.approx(100 / 0.91)
+    for label, row in importance.items():
+        state = survival_state_of_label(label)
+        chosen = paper_action(state)
+        without = lambda s: 1 - chosen if s == state else paper_action(s)  # noqa: E731
+        assert row[SURVIVAL_ACTIONS[chosen]] == pytest.approx(
+            discounted_return(state, paper_action) - discounted_return(state, without))
+        assert row[SURVIVAL_ACTIONS[1 - chosen]] == 0.0
 
 
 def test_survival_explanations(survival):

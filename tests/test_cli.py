@@ -56,7 +56,21 @@ def test_run_writes_the_run_folder(tiny_run):
     assert list(observers) == ["exact", "bounded_k1"]
     by_condition = observers["exact"]["by_condition"]
     assert set(by_condition) == set(conditions)
-    assert all(0 <= c["accuracy"] <= 1 for c in by_condition.values())
+    # The observers are asked which map the robot is in: its room, one of the family's three.
+    # The closed form is 1 / (maps left) when the room is among them, else 0; where that is 0
+    # or 1 every observer answers alike. No scene shown leaves all three maps; all the scenes
+    # of the plan leave the room alone.
+    for cell in observers["exact"]["by_scenario"]:
+        left = cell["consistent"]
+        assert cell["expected_accuracy"] == pytest.approx(1 / len(left) if room in left else 0)
+        if cell["expected_accuracy"] in (0.0, 1.0):
+            assert cell["accuracy"] == cell["expected_accuracy"]
+        assert cell["dont_know"] == (0.0 if left else 1.0)
+        assert by_condition[cell["condition"]]["accuracy"] == cell["accuracy"]  # one scenario
+        if cell["scenes_shown"] == 0:
+            assert len(left) == 3
+        if cell["condition"] == "all":
+            assert left == [room] and cell["accuracy"] == 1.0
     assert by_condition["all"]["scenes_shown"] == len(scenes)
     report = (out / "report.html").read_text()
     assert report.count("data:image/png;base64,") >= len(conditions["all"]["panels"])

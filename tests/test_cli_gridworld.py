@@ -1,10 +1,13 @@
 """`xar run` on a tiny grid-world manifest, in a subprocess, as a user runs it."""
 
+import base64
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
+from PIL import Image
 
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.manifest import load_manifest
@@ -35,6 +38,7 @@ def grid_run(tmp_path_factory):
 def test_run_writes_the_run_folder(grid_run):
     _, out, done = grid_run
     results = json.loads((out / "results.json").read_text())
+    page = (out / "report.html").read_text()
     for key in ("xar_version", "seed", "manifest", "versions", "timings", "policy", "success",
                 "world_models", "explanations", "panels"):
         assert key in results
@@ -49,15 +53,27 @@ def test_run_writes_the_run_folder(grid_run):
         assert set(success) >= {"memory", "learning", "introspection", "n_transitions",
                                 "q_values", "softmax", "exact", "comparison"}
         assert success["memory"]["(0,0)"]["up"] == 0.0  # off the grid, every time
-        for method in ("learning", "introspection"):
-            assert set(success["comparison"][method]) == {"pearson", "mse", "n_pairs"}
-            assert -1 <= success["comparison"][method]["pearson"] <= 1
+        tried = [(state, action) for state, row in success["memory"].items()
+                 for action, p in row.items() if p is not None]
+        for reference, methods in (("memory", ("learning", "introspection")),
+                                   ("exact", ("memory", "learning", "introspection"))):
+            for method in methods:
+                got = success["comparison" if reference == "memory" else "against_exact"][method]
+                # Pearson's r and the MSE by numpy, over the pairs the agent tried
+                a, b = (np.array([success[m][s][act] for s, act in tried])
+                        for m in (reference, method))
+                assert got == {"pearson": pytest.approx(np.corrcoef(a, b)[0, 1]),
+                               "mse": pytest.approx(np.mean((a - b) ** 2)),
+                               "n_pairs": len(tried)}
         wm = results["world_models"][task]
         assert wm["ideal"]["nodes"] == 13
         assert load_world_model(out / wm["learned"]["path"]).number_of_nodes() == \
             wm["learned"]["nodes"]
-        for path in results["panels"][task].values():
-            assert (out / path).stat().st_size > 10_000
+        for name, path in results["panels"][task].items():
+            # a PNG, embedded in the report as it is (the memory-based one twice)
+            assert Image.open(out / path).format == "PNG"
+            png = base64.b64encode((out / path).read_bytes()).decode()
+            assert page.count(png) == (2 if name == "memory" else 1), name
     assert results["success"]["deterministic"]["introspection_sigma"] == 0.0
     assert results["success"]["stochastic"]["introspection_sigma"] == 0.2
     first = results["explanations"]["deterministic"][0]
@@ -67,7 +83,6 @@ def test_run_writes_the_run_folder(grid_run):
     assert "probability of reaching the goal" in first["why"]["human_like"]["memory"]
     assert first["why_not"]["counterfactual"]["memory"].startswith(
         "I did not move west because it has 0% probability")
-    page = (out / "report.html").read_text()
     # 8 figures a task, the memory-based one twice (among (a)-(d) and beside the other two)
     assert page.count("data:image/png;base64,") == 18 and "Why did you not move west" in page
     assert "deterministic: success rate" in done.stdout

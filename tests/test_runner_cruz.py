@@ -1,6 +1,5 @@
 """The grid-world runner's own steps: why / why-not answers, task seeds, a looping policy."""
 
-import dataclasses
 import re
 from collections import Counter
 
@@ -8,7 +7,7 @@ import numpy as np
 import pytest
 
 from xar_pipeline.agents.tabular import TabularAgent, TabularConfig
-from xar_pipeline.envs.gridworld import ACTION_NAMES, GridWorld
+from xar_pipeline.envs.gridworld import ACTION_NAMES, GridWorld, state_label
 from xar_pipeline.importance.success import LearningBased, MemoryBased
 from xar_pipeline.manifest import GRID_TASKS, GridAgentConfig, GridEnvConfig, GridManifest
 from xar_pipeline.runner_cruz import (
@@ -42,7 +41,8 @@ def hand_made(q, p_memory, taken=(10, 10, 10, 10), p_learning=None, p_introspect
     return trained, tables
 
 
-# The reviewer's case: east has the higher Q, south the higher memory-based P_s.
+# East has the higher Q, south the higher memory-based P_s: the agent chose by Q, so an
+# answer about south must not call it the less likely one.
 TALK = dict(q=[0.409, -0.794, 0.425, -0.850], p_memory=[0.952, 0.0, 0.939, 0.0],
             taken=(1000, 500, 1000, 500))
 
@@ -52,8 +52,8 @@ def test_the_default_alternative_is_the_runner_up_by_q_and_no_answer_argues_agai
     got = explain(trained, tables, CELL, None)
     assert (got["action"], got["why_not_action"]) == ("right", "down")
     memory = got["why_not"]["counterfactual"]["memory"]
-    # Before: "I did not move south because it has 95.2% probability of reaching the goal,
-    # instead moving east has 93.9% probability."
+    # The talk's form ("because it has 95.2% ..., instead moving east has 93.9%") would give
+    # the higher probability as the reason against south.
     assert "because it has 95.2%" not in memory
     assert memory == ("I did not move south although it has 95.2% probability of reaching the "
                       "goal, against 93.9% for moving east: I chose by Q-value, 0.425 for "
@@ -69,7 +69,7 @@ def test_the_default_alternative_is_the_runner_up_by_q_and_no_answer_argues_agai
 
 
 def test_the_default_alternative_follows_q_not_memory():
-    # Before, the alternative was the likeliest by memory (west), which Q ranks last.
+    # Q's runner-up (south), not the likeliest by memory (west), which Q ranks last.
     trained, tables = hand_made(q=[0.3, 0.1, 0.5, -0.2], p_memory=[0.4, 0.2, 0.9, 0.6])
     got = explain(trained, tables, CELL, None)
     assert got["why_not_action"] == "down"
@@ -98,6 +98,19 @@ def test_a_chosen_action_never_tried_cannot_be_explained_either_way():
     assert got["why"] == got["why_not"] == {"technical": (
         "I never tried to move east at (0,0) while learning, so I cannot say how likely it "
         "is to succeed.")}
+
+
+def success_within(world, softmax, horizon):
+    """P(goal within ``horizon`` steps | a in s, then the softmax policy), by stepping the
+    deterministic ``world.move`` backwards in time: no world model, no matrices."""
+    cells = [c for c in world.cells() if not world.is_terminal(c)]
+    v = dict.fromkeys(cells, 0.0)
+    for _ in range(horizon):
+        p = {c: {a: 1.0 if world.move(c, i) == world.goal
+                 else 0.0 if world.is_terminal(world.move(c, i)) else v[world.move(c, i)]
+                 for i, a in enumerate(ACTION_NAMES)} for c in cells}
+        v = {c: sum(softmax[state_label(c)][a] * p[c][a] for a in ACTION_NAMES) for c in cells}
+    return {state_label(c): p[c] for c in cells}
 
 
 def shown_percent(text, pattern):
@@ -138,15 +151,21 @@ def test_task_seeds_are_per_task_and_from_the_root_seed():
 
 def test_a_policy_that_loops_runs_and_each_task_logs_a_line(tmp_path):
     # Bumping at the edges and no aversive state: a near-greedy agent after 3 episodes loops,
-    # which made the exact solve singular (LinAlgError) before.
+    # where I - M of an unbounded exact solve is singular.
     manifest = GridManifest(
         "loop", env=GridEnvConfig(off_grid="stay", aversive=()), tasks=("deterministic",),
         agent=GridAgentConfig(temperature=1e-6, episodes=3, eval_episodes=5))
     lines = []
     result = run_gridworld(manifest, tmp_path, log=lines.append)
     exact = result.results["success"]["deterministic"]["exact"]
-    values = [v for row in exact.values() for v in row.values() if v is not None]
-    assert values and all(0.0 <= v <= 1.0 for v in values)
+    softmax = result.results["success"]["deterministic"]["softmax"]
+    expected = success_within(manifest.env.world("deterministic"), softmax,
+                              manifest.env.max_steps)
+    compared = [(cell, action) for cell, row in exact.items() for action, v in row.items()
+                if v is not None]
+    assert len(compared) == 42  # 11 cells to act in, 4 actions; 2 pairs never tried
+    for cell, action in compared:
+        assert exact[cell][action] == pytest.approx(expected[cell][action], abs=1e-12)
+    assert expected["(0,0)"] == {a: 0.0 for a in ACTION_NAMES}  # the loop at the start
     assert len(lines) == 1 and lines[0].startswith("deterministic task: 3 training episodes")
     assert result.results["policy"]["tasks"]["deterministic"]["n_episodes"] == 5
-    assert "episodes" not in {f.name for f in dataclasses.fields(Trained)}
