@@ -20,6 +20,7 @@ import numpy as np
 
 from xar_pipeline.importance.ate import (
     MarkovChainModel,
+    MonteCarloEstimate,
     blocked_actions,
     concept_importance,
     exact_expected_reward,
@@ -106,56 +107,112 @@ def explain_plan(
     rng = np.random.default_rng(seed)
     states = [t.state for t in plan] + [plan[-1].next_state]
     actions = [action_names.index(t.action) for t in plan]
-    model = MarkovChainModel.from_world_model(world_model, action_names, rewards.edge_reward)
-    model_features = view.features(model.states)
-    probs = policy.action_probs(view.observations(model_features))
+    model, model_features, probs = _policy_on_model(policy, view, world_model, action_names,
+                                                    rewards.edge_reward)
     features = view.features(states)
     magnitudes = step_feature_importance(policy, view, features, actions, model_features,
                                          config.background, rng)
-    start = states[0]
-    allowed = exact_expected_reward(model, probs, start, rewards.horizon, rewards.time_weight)
-    replan_model = ReplanModel.from_chain(model)
-    best = optimal_expected_reward(replan_model, start, rewards.horizon, rewards.time_weight)
+    exact = _ExactImportance.at(model, probs, states[0], rewards)
+    rollouts = None
     if monte_carlo is not None and config.monte_carlo_rollouts:
         make_env, dynamics = monte_carlo
-        allowed_mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1,
-                                                 config.monte_carlo_rollouts,
-                                                 int(rng.integers(2**31)))
+        rollouts = _RolloutImportance.at(make_env, dynamics, policy, states[0],
+                                         config.monte_carlo_rollouts, rng)
     scenes = []
     for t, transition in enumerate(plan):
         concept = action_concept(features[t], features[t + 1], *magnitudes[t],
                                  view.feature_names, config.alpha, view.name,
                                  view.feature_groups)
-        starts, ends = concept.endpoints(model_features, view.feature_names)
-        blocked = blocked_actions(model, starts, ends)
-        measured = {
-            "policy": concept_importance(model, probs, start, rewards.horizon,
-                                         rewards.time_weight, blocked, allowed_reward=allowed),
-            "replan": replan_importance(replan_model, start, rewards.horizon,
-                                        rewards.time_weight, blocked, best_reward=best)}
+        measured = exact.of_blocking(blocked_actions(
+            model, *concept.endpoints(model_features, view.feature_names)))
         importance = measured[config.measure]
         baseline = random_search_importance(model, probs, transition.state,
                                             rewards.horizon - t, rewards.time_weight,
                                             config.baseline_depth, first_step=t + 1)
         estimate = None
-        if monte_carlo is not None and config.monte_carlo_rollouts and concept.changes:
-            blocked_mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1,
-                                                     config.monte_carlo_rollouts,
-                                                     int(rng.integers(2**31)),
-                                                     concept_realizer(concept, view))
-            # independent samples: the half-widths add in quadrature
-            half = np.hypot(allowed_mc.high - allowed_mc.mean, blocked_mc.high - blocked_mc.mean)
-            diff = allowed_mc.mean - blocked_mc.mean
-            estimate = {"importance": diff, "low": diff - half, "high": diff + half,
-                        "rollouts": config.monte_carlo_rollouts}
+        if rollouts is not None and concept.changes:
+            estimate = rollouts.of_blocking(concept_realizer(concept, view), rng)
         scenes.append(Scene(step=t + 1, transition=transition, concept=concept.to_dict(),
                             importance=importance,
-                            important=importance > config.threshold * best,
+                            important=importance > config.threshold * exact.best,
                             baseline_importance=baseline,
                             importance_policy=measured["policy"],
                             importance_replan=measured["replan"], measure=config.measure,
-                            best_reward=best, monte_carlo=estimate))
+                            best_reward=exact.best, monte_carlo=estimate))
     return scenes
+
+
+def _policy_on_model(policy: Policy, view: SubjectiveView, world_model: WorldModel,
+                     action_names: Sequence[str], edge_reward: Callable[[dict], float]
+                     ) -> tuple[MarkovChainModel, np.ndarray, np.ndarray]:
+    """The world model as a Markov chain, its states' subjective features, and the policy's
+    action probabilities in each of them."""
+    model = MarkovChainModel.from_world_model(world_model, action_names, edge_reward)
+    model_features = view.features(model.states)
+    return model, model_features, policy.action_probs(view.observations(model_features))
+
+
+@dataclass(frozen=True)
+class _ExactImportance:
+    """What blocking a concept costs from the query state, exactly on the world model, by
+    both measures: Eq. C.3 under the agent's policy (``"policy"``) and the loss of an optimal
+    re-plan (``"replan"``). The unblocked rewards, ``allowed`` and ``best``, are computed
+    once."""
+
+    model: MarkovChainModel
+    probs: np.ndarray
+    replan_model: ReplanModel
+    start: State
+    rewards: RewardModel
+    allowed: float  # E[r | pi] from start, nothing blocked
+    best: float  # V*(start), the best reward the task can still give
+
+    @classmethod
+    def at(cls, model: MarkovChainModel, probs: np.ndarray, start: State,
+           rewards: RewardModel) -> "_ExactImportance":
+        allowed = exact_expected_reward(model, probs, start, rewards.horizon, rewards.time_weight)
+        replan_model = ReplanModel.from_chain(model)
+        best = optimal_expected_reward(replan_model, start, rewards.horizon, rewards.time_weight)
+        return cls(model, probs, replan_model, start, rewards, allowed, best)
+
+    def of_blocking(self, blocked: np.ndarray) -> dict[str, float]:
+        horizon, weight = self.rewards.horizon, self.rewards.time_weight
+        return {"policy": concept_importance(self.model, self.probs, self.start, horizon, weight,
+                                             blocked, allowed_reward=self.allowed),
+                "replan": replan_importance(self.replan_model, self.start, horizon, weight,
+                                            blocked, best_reward=self.best)}
+
+
+@dataclass(frozen=True)
+class _RolloutImportance:
+    """Eq. C.3 by rollouts in the real env from the query state: the policy's return, drawn
+    once, against a fresh draw with a concept blocked, each seeded from the plan's ``rng``."""
+
+    make_env: Callable[[], object]
+    dynamics: Dynamics
+    policy: Policy
+    start: State
+    n_rollouts: int
+    allowed: MonteCarloEstimate
+
+    @classmethod
+    def at(cls, make_env: Callable[[], object], dynamics: Dynamics, policy: Policy,
+           start: State, n_rollouts: int, rng: np.random.Generator) -> "_RolloutImportance":
+        allowed = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1, n_rollouts,
+                                              int(rng.integers(2**31)))
+        return cls(make_env, dynamics, policy, start, n_rollouts, allowed)
+
+    def of_blocking(self, realizes: Callable[[State, State], bool],
+                    rng: np.random.Generator) -> dict[str, float | int]:
+        """The importance with its 95% interval, ``{importance, low, high, rollouts}``."""
+        blocked = monte_carlo_expected_reward(self.make_env, self.policy, self.dynamics,
+                                              self.start, 1, self.n_rollouts,
+                                              int(rng.integers(2**31)), realizes)
+        # independent samples: the half-widths add in quadrature
+        half = np.hypot(self.allowed.high - self.allowed.mean, blocked.high - blocked.mean)
+        diff = self.allowed.mean - blocked.mean
+        return {"importance": diff, "low": diff - half, "high": diff + half,
+                "rollouts": self.n_rollouts}
 
 
 def step_feature_importance(policy: Policy, view: SubjectiveView, features: np.ndarray,

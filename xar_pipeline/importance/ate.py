@@ -77,6 +77,14 @@ def restrict(probs: np.ndarray, blocked: np.ndarray | None) -> np.ndarray:
     return np.divide(allowed, total, out=np.zeros_like(allowed), where=total > 0)
 
 
+#: Probability mass still in play below which :func:`exact_expected_reward` stops stepping.
+#: Mass that reaches a terminal state leaves the chain; under a stochastic policy what is left
+#: decays geometrically but never reaches exactly 0. Below this, each step still to go adds at
+#: most this mass times its largest reward (of order 1 in the studies): far below any
+#: difference the studies read, and the rest of the horizon's sparse products are saved.
+NEGLIGIBLE_MASS = 1e-12
+
+
 def exact_expected_reward(
     model: MarkovChainModel,
     policy_probs: np.ndarray,
@@ -118,7 +126,7 @@ def exact_expected_reward(
             step_transition, step_reward = transition, reward
         total += time_weight(first_step + k) * float(p @ step_reward)
         p = step_transition @ p
-        if p.sum() < 1e-12:
+        if p.sum() < NEGLIGIBLE_MASS:
             break
     return total
 
@@ -173,11 +181,37 @@ def monte_carlo_expected_reward(
     true dynamics say it would realize the concept, and the policy renormalized.
     """
     rng = np.random.default_rng(seed)
-    envs = [make_env() for _ in range(n_rollouts)]
+    envs = _envs_at(make_env, n_rollouts, start, first_step, rng)
+    blocked = None if realizes is None else _blocked_in(dynamics, realizes)
+    returns = np.zeros(n_rollouts)
+    running = list(range(n_rollouts))
+    while running:
+        states = [envs[i].state for i in running]
+        probs = policy.action_probs(np.stack([envs[i].observe(s) for i, s in zip(running, states)]))
+        if blocked is not None:
+            probs = restrict(probs, np.stack([blocked(s) for s in states]))
+        stuck = probs.sum(axis=1) == 0  # every action blocked: the agent stays put
+        actions = pick_actions(probs + stuck[:, None], rng.random(len(running)))
+        running = _step_rollouts(envs, running, actions, stuck, returns)
+    return _confidence_interval(returns, reward_bound)
+
+
+def _envs_at(make_env: Callable[[], Any], n: int, start: State, first_step: int,
+             rng: np.random.Generator) -> list:
+    """``n`` envs, each reset with its own seed drawn from ``rng`` and then put in ``start``
+    at episode step ``first_step``."""
+    envs = [make_env() for _ in range(n)]
     for env in envs:
         env.reset(seed=int(rng.integers(2**31)))
         env.set_state(start)
         env.step_count = first_step - 1
+    return envs
+
+
+def _blocked_in(dynamics: Dynamics, realizes: Callable[[State, State], bool]
+                ) -> Callable[[State], np.ndarray]:
+    """``blocked(state)``: which actions would realize the concept there, by the true
+    dynamics."""
     n_actions = len(dynamics.action_names)
     blocked_in: dict[State, np.ndarray] = {}  # the dynamics are fixed: look each state up once
 
@@ -188,27 +222,31 @@ def monte_carlo_expected_reward(
                                           for a in range(n_actions)])
         return blocked_in[state]
 
-    returns = np.zeros(n_rollouts)
-    running = list(range(n_rollouts))
-    while running:
-        states = [envs[i].state for i in running]
-        probs = policy.action_probs(np.stack([envs[i].observe(s) for i, s in zip(running, states)]))
-        if realizes is not None:
-            probs = restrict(probs, np.stack([blocked(s) for s in states]))
-        stuck = probs.sum(axis=1) == 0  # every action blocked: the agent stays put
-        actions = pick_actions(probs + stuck[:, None], rng.random(len(running)))
-        still = []
-        for i, action, is_stuck in zip(running, actions, stuck):
-            if is_stuck:
-                envs[i].step_count += 1
-                done = envs[i].step_count >= envs[i].max_steps
-            else:
-                _, reward, terminated, truncated, _ = envs[i].step(int(action))
-                returns[i] += reward
-                done = terminated or truncated
-            if not done:
-                still.append(i)
-        running = still
+    return blocked
+
+
+def _step_rollouts(envs: list, running: list[int], actions: np.ndarray, stuck: np.ndarray,
+                   returns: np.ndarray) -> list[int]:
+    """One step of each running rollout, its reward added to ``returns``; a stuck one spends
+    the step in place. Returns the rollouts still running."""
+    still = []
+    for i, action, is_stuck in zip(running, actions, stuck):
+        if is_stuck:
+            envs[i].step_count += 1
+            done = envs[i].step_count >= envs[i].max_steps
+        else:
+            _, reward, terminated, truncated, _ = envs[i].step(int(action))
+            returns[i] += reward
+            done = terminated or truncated
+        if not done:
+            still.append(i)
+    return still
+
+
+def _confidence_interval(returns: np.ndarray, reward_bound: float) -> MonteCarloEstimate:
+    """The mean of ``returns`` with its 95% interval (see
+    :func:`monte_carlo_expected_reward`)."""
+    n_rollouts = len(returns)
     mean = float(returns.mean())
     half = 1.96 * float(returns.std(ddof=1)) / np.sqrt(n_rollouts) if n_rollouts > 1 else 0.0
     # All rollouts alike (typically: none succeeded) gives the normal interval no width; an

@@ -199,11 +199,27 @@ def exact_success(world_model: WorldModel, probs: np.ndarray, index_of: Callable
     """
     if horizon is not None and horizon < 1:
         raise ValueError(f"horizon: got {horizon}; allowed: an integer of at least 1, or None")
+    expanded, now, later = _goal_chain(world_model, is_goal, action_names)
+    pi = probs[[index_of(s) for s in expanded]]
+    # V = pi·now + (pi·later) V = b + M V
+    b = (pi * now).sum(axis=1)
+    m = np.einsum("sa,sat->st", pi, later)
+    value = _value_within(b, m, horizon) if horizon is not None else _value_unbounded(b, m)
+    table = np.full(probs.shape, np.nan)
+    table[[index_of(s) for s in expanded]] = np.clip(now + later @ value, 0.0, 1.0)
+    return table
+
+
+def _goal_chain(world_model: WorldModel, is_goal: Callable[[State], bool],
+                action_names: Sequence[str]) -> tuple[list, np.ndarray, np.ndarray]:
+    """The expanded states (sorted), and ``now[s, a]``, ``later[s, a, s']`` over them.
+
+    ``P(s, a) = now[s, a] + later[s, a] @ V``: what reaching the goal at once adds, and where
+    the chain goes on (a terminal state other than the goal adds nothing).
+    """
     column = {name: i for i, name in enumerate(action_names)}
     expanded = sorted({s for s, _, _ in world_model.out_edges(keys=True)})
     row = {s: i for i, s in enumerate(expanded)}
-    # P(s, a) = now[s, a] + later[s, a] @ V: what reaching the goal at once adds, and where
-    # the chain goes on.
     now = np.zeros((len(expanded), len(action_names)))
     later = np.zeros((len(expanded), len(action_names), len(expanded)))
     for s, nxt, action, data in world_model.edges(keys=True, data=True):
@@ -212,22 +228,27 @@ def exact_success(world_model: WorldModel, probs: np.ndarray, index_of: Callable
             now[row[s], a] += data["prob"]
         elif not data["terminated"]:
             later[row[s], a, row[nxt]] += data["prob"]
-    pi = probs[[index_of(s) for s in expanded]]
-    # V = pi·now + (pi·later) V = b + M V
-    b = (pi * now).sum(axis=1)
-    m = np.einsum("sa,sat->st", pi, later)
-    value = np.zeros(len(expanded))
-    if horizon is not None:
-        for _ in range(horizon - 1):
-            value = b + m @ value
-    else:
-        live = _reaches(b > 0, m > 0)
-        if live.any():
-            value[live] = np.linalg.solve(np.eye(int(live.sum())) - m[np.ix_(live, live)],
-                                          b[live])
-    table = np.full(probs.shape, np.nan)
-    table[[index_of(s) for s in expanded]] = np.clip(now + later @ value, 0.0, 1.0)
-    return table
+    return expanded, now, later
+
+
+def _value_within(b: np.ndarray, m: np.ndarray, horizon: int) -> np.ndarray:
+    """``V_{h-1}`` of ``V_k = b + M V_{k-1}``, ``V_0 = 0``: the chance of reaching the goal
+    within the ``horizon - 1`` steps left after the one taking ``a``."""
+    value = np.zeros(len(b))
+    for _ in range(horizon - 1):
+        value = b + m @ value
+    return value
+
+
+def _value_unbounded(b: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """The solution of ``V = b + M V``, solved on the states that reach the goal with a
+    positive probability and 0 elsewhere (so a policy that loops does not make it singular).
+    """
+    value = np.zeros(len(b))
+    live = _reaches(b > 0, m > 0)
+    if live.any():
+        value[live] = np.linalg.solve(np.eye(int(live.sum())) - m[np.ix_(live, live)], b[live])
+    return value
 
 
 def _reaches(target: np.ndarray, edges: np.ndarray) -> np.ndarray:

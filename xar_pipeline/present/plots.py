@@ -83,36 +83,71 @@ def action_grid_heatmap(values: np.ndarray, directions: Sequence[str], path: str
     special, marks = dict(special or {}), dict(marks or {})
     norm = Normalize(*value_range)
     colormap = plt.get_cmap(cmap)
+    polygons, colors, labels = _action_triangles(values, directions, special,
+                                                 lambda value: colormap(norm(value)),
+                                                 number_format)
+    cell_inches = 1.5 if width <= 6 else 0.6
+    fig, ax = plt.subplots(figsize=(width * cell_inches + 1.6, height * cell_inches + 0.9))
+    ax.add_collection(PolyCollection(polygons, facecolors=colors, edgecolors="white",
+                                     linewidths=0.8))
+    _draw_special_cells(ax, special)
+    size = 8 if width <= 6 else 5
+    for lx, ly, text, color in labels:
+        ax.text(lx, ly, text, ha="center", va="center", fontsize=size, color=color)
+    _draw_marks(ax, marks)
+    _grid_axes(ax, width, height)
+    ax.set_title(title, fontsize=11)
+    bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=colormap), ax=ax, shrink=0.85)
+    bar.set_label(colorbar_label)
+    return save_figure(fig, path)
+
+
+def _action_triangles(values: np.ndarray, directions: Sequence[str], special: Mapping[Cell, str],
+                      shade_of: Callable[[float], tuple], number_format: str | None
+                      ) -> tuple[list, list, list]:
+    """The triangle of every (cell, action) outside ``special`` cells: its corners, its
+    colour (light grey where the value is NaN) and, where it has a value and numbers are
+    asked for, its number as ``(x, y, text, text colour)``."""
+    height, width, _ = values.shape
     polygons, colors, labels = [], [], []
     for y in range(height):
         for x in range(width):
             if (x, y) in special:
                 continue
             for a, direction in enumerate(directions):
-                corners = [(x + cx, y + cy) for cx, cy in TRIANGLES[direction]]
                 value = values[y, x, a]
-                polygons.append(corners)
-                colors.append("#e6e6e6" if np.isnan(value) else colormap(norm(value)))
+                polygons.append([(x + cx, y + cy) for cx, cy in TRIANGLES[direction]])
+                colors.append("#e6e6e6" if np.isnan(value) else shade_of(value))
                 if not np.isnan(value) and number_format:
                     lx, ly = LABEL_AT[direction]
-                    shade = colormap(norm(value))
-                    dark = 0.299 * shade[0] + 0.587 * shade[1] + 0.114 * shade[2] < 0.5
                     labels.append((x + lx, y + ly, number_format.format(value),
-                                   "white" if dark else "black"))
-    cell_inches = 1.5 if width <= 6 else 0.6
-    fig, ax = plt.subplots(figsize=(width * cell_inches + 1.6, height * cell_inches + 0.9))
-    ax.add_collection(PolyCollection(polygons, facecolors=colors, edgecolors="white",
-                                     linewidths=0.8))
+                                   _text_color_on(shade_of(value))))
+    return polygons, colors, labels
+
+
+def _text_color_on(shade: tuple) -> str:
+    """White on a dark shade, black on a light one (dark: luma, ITU-R BT.601, under 1/2)."""
+    dark = 0.299 * shade[0] + 0.587 * shade[1] + 0.114 * shade[2] < 0.5
+    return "white" if dark else "black"
+
+
+def _draw_special_cells(ax, special: Mapping[Cell, str]) -> None:
+    """Each special cell filled whole in the colour of its kind, the kind written in."""
     for (x, y), kind in special.items():
         ax.add_patch(plt.Rectangle((x, y), 1, 1, color=SPECIAL_COLORS[kind]))
         ax.text(x + 0.5, y + 0.5, kind, ha="center", va="center", color="white",
                 fontsize=10, fontweight="bold")
-    size = 8 if width <= 6 else 5
-    for lx, ly, text, color in labels:
-        ax.text(lx, ly, text, ha="center", va="center", fontsize=size, color=color)
+
+
+def _draw_marks(ax, marks: Mapping[Cell, str]) -> None:
+    """Each mark in the top-left corner of its cell, on a white box."""
     for (x, y), text in marks.items():
         ax.text(x + 0.04, y + 0.04, text, ha="left", va="top", fontsize=7, color="black",
                 bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+
+
+def _grid_axes(ax, width: int, height: int) -> None:
+    """Axes that show a ``width`` x ``height`` grid: one tick per cell, its lines drawn."""
     ax.set_xlim(0, width)
     ax.set_ylim(height, 0)  # y grows downwards, as in the grid world
     ax.set_aspect("equal")
@@ -125,10 +160,6 @@ def action_grid_heatmap(values: np.ndarray, directions: Sequence[str], path: str
         ax.axvline(i, color="black", linewidth=1)
     for i in range(height + 1):
         ax.axhline(i, color="black", linewidth=1)
-    ax.set_title(title, fontsize=11)
-    bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=colormap), ax=ax, shrink=0.85)
-    bar.set_label(colorbar_label)
-    return save_figure(fig, path)
 
 
 def agreement_scatter(reference: np.ndarray, estimates: Mapping[str, np.ndarray],
@@ -335,6 +366,28 @@ def state_graph(graph, positions: Mapping, path: str | Path, *, title: str,
     """
     import networkx as nx
 
+    drawn, places, names = _graph_to_draw(graph, positions, label, end)
+    fig, ax = plt.subplots(figsize=figsize)
+    nx.draw_networkx_nodes(drawn, places, node_size=node_size, node_color="#f3f3f3",
+                           edgecolors="#555555", ax=ax)
+    nx.draw_networkx_labels(drawn, places, names, font_size=8, ax=ax)
+    _draw_edges(ax, drawn, places, action_names, node_size, edge_labels)
+    for a, name in enumerate(action_names):  # the legend: one line of each action's colour
+        ax.plot([], [], color=ACTION_COLORS[a], label=name)
+    ax.legend(fontsize=8, loc="upper right", title="action (width: probability)",
+              title_fontsize=8)
+    ax.set_title(title, fontsize=10)
+    ax.axis("off")
+    ax.margins(0.1)
+    return save_figure(fig, path)
+
+
+def _graph_to_draw(graph, positions: Mapping, label: Callable[[object], str],
+                   end: tuple[str, tuple[float, float]] | None):
+    """``(graph, positions, node texts)`` as :func:`state_graph` draws them: with ``end``,
+    every edge that ends the episode redirected to a node ``"end"`` of its own."""
+    import networkx as nx
+
     drawn = nx.MultiDiGraph()
     places = dict(positions)
     names = {n: label(n) for n in graph.nodes}
@@ -345,17 +398,16 @@ def state_graph(graph, positions: Mapping, path: str | Path, *, title: str,
         drawn.add_edge(u, v, key=key, **data)
     if end is not None and any(v == "end" for _, v in drawn.edges()):
         names["end"], places["end"] = end
-    fig, ax = plt.subplots(figsize=figsize)
-    nx.draw_networkx_nodes(drawn, places, node_size=node_size, node_color="#f3f3f3",
-                           edgecolors="#555555", ax=ax)
-    nx.draw_networkx_labels(drawn, places, names, font_size=8, ax=ax)
-    # Edges between the same two states bend by different amounts, so that none hides another.
-    seen: dict[tuple, int] = {}
-    for u, v, key, data in sorted(drawn.edges(keys=True, data=True),
-                                  key=lambda e: (str(e[0]), str(e[1]), action_names.index(e[2]))):
-        pair = tuple(sorted((str(u), str(v))))
-        rank = seen[pair] = seen.get(pair, -1) + 1
-        style = f"arc3,rad={0.12 + 0.14 * rank}"
+    return drawn, places, names
+
+
+def _draw_edges(ax, drawn, places: Mapping, action_names: Sequence[str], node_size: int,
+                edge_labels: bool) -> None:
+    """Each edge an arrow in its action's colour, as wide as it is probable, with its
+    probability written beside it if ``edge_labels``."""
+    import networkx as nx
+
+    for u, v, key, data, style in _bent_edges(drawn, action_names):
         color = ACTION_COLORS[action_names.index(key)]
         nx.draw_networkx_edges(drawn, places, edgelist=[(u, v)], edge_color=color,
                                width=0.6 + 2.4 * data["prob"], arrows=True, arrowstyle="-|>",
@@ -366,11 +418,15 @@ def state_graph(graph, positions: Mapping, path: str | Path, *, title: str,
                                          connectionstyle=style, ax=ax,
                                          bbox={"fc": "white", "ec": "none", "alpha": 0.8,
                                                "pad": 0.1})
-    for a, name in enumerate(action_names):
-        ax.plot([], [], color=ACTION_COLORS[a], label=name)
-    ax.legend(fontsize=8, loc="upper right", title="action (width: probability)",
-              title_fontsize=8)
-    ax.set_title(title, fontsize=10)
-    ax.axis("off")
-    ax.margins(0.1)
-    return save_figure(fig, path)
+
+
+def _bent_edges(drawn, action_names: Sequence[str]):
+    """Every edge ``(u, v, key, data, connectionstyle)``, in a fixed order (by state names,
+    then action)."""
+    # Edges between the same two states bend by different amounts, so that none hides another.
+    seen: dict[tuple, int] = {}
+    for u, v, key, data in sorted(drawn.edges(keys=True, data=True),
+                                  key=lambda e: (str(e[0]), str(e[1]), action_names.index(e[2]))):
+        pair = tuple(sorted((str(u), str(v))))
+        rank = seen[pair] = seen.get(pair, -1) + 1
+        yield u, v, key, data, f"arc3,rad={0.12 + 0.14 * rank}"
