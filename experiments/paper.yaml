@@ -24,8 +24,8 @@ scenarios:
     user_model:
       family: key
       true_layout: {keys: [[3, 5]], door: [4, 4]}
-      # The second query was "right" until issue 12: from (1,5) facing south, turning left
-      # faces the key at (3,5), so "right" contradicted this user's own map. "left" is optimal
+      # From (1,5) facing south, turning left faces the key at (3,5): the user of this map
+      # asks for "left" ("right" would contradict their own map). "left" is optimal
       # there in the agent's room too: it rules maps out but says nothing of their sizes, and
       # six of the fifteen fit both queries, as an odd scenario should.
       queries: ["why not forward at (1,3) facing south?", "why not left at (1,5) facing south?"]
