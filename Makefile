@@ -3,8 +3,6 @@ PYTHON ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
 KARATECLUB := karateclub==1.3.3
-# Graph2Vec (karateclub, via gensim) is reproducible only with a fixed hash seed.
-export PYTHONHASHSEED := 0
 
 .PHONY: demo test setup clean
 

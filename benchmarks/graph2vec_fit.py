@@ -1,6 +1,6 @@
 """Graph2Vec fit seconds for 100 and 1000 candidate world models.
 
-    PYTHONHASHSEED=0 .venv/bin/python benchmarks/graph2vec_fit.py
+    .venv/bin/python benchmarks/graph2vec_fit.py
 
 The graphs are ideal world models of key/door layouts of 8 x 8 and 9 x 9 rooms (the first
 1000 of them; the script prints their sizes), labelled as the user-model stage labels them;

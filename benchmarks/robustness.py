@@ -1,9 +1,9 @@
 """Explanation quality on rooms and seeds nobody tuned for: importance and user-model accuracy
 on held-out rooms of several training seeds.
 
-    PYTHONHASHSEED=0 .venv/bin/python benchmarks/robustness.py [--seeds 0 1 2 3 4] [--rooms 20]
+    .venv/bin/python benchmarks/robustness.py [--seeds 0 1 2 3 4] [--rooms 20]
         [--queries 2] [--truths 4] [--cache runs/robustness-cache]
-    PYTHONHASHSEED=0 .venv/bin/python benchmarks/robustness.py --quick   # 2 seeds, 5 rooms, 1 query
+    .venv/bin/python benchmarks/robustness.py --quick   # 2 seeds, 5 rooms, 1 query
 
 Per seed the key/door agent is trained with exactly the training settings of
 ``experiments/paper.yaml`` but that root seed, on that seed's own split of the layouts (as
@@ -43,8 +43,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -531,9 +529,6 @@ def parse_args():
 
 def main() -> None:
     args = parse_args()
-    if os.environ.get("PYTHONHASHSEED") != "0":
-        sys.exit("set PYTHONHASHSEED=0 (Graph2Vec's embeddings depend on it): "
-                 "PYTHONHASHSEED=0 .venv/bin/python benchmarks/robustness.py ...")
     torch.set_num_threads(1)
     started = time.perf_counter()
     config = dataclasses.replace(ImportanceConfig(), monte_carlo_rollouts=0)

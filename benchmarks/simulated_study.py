@@ -1,6 +1,6 @@
 """The simulated Tables 1 and 4 of a finished key/door run, beside the paper's human figures.
 
-    PYTHONHASHSEED=0 .venv/bin/python benchmarks/simulated_study.py runs/paper [--observers 1000]
+    .venv/bin/python benchmarks/simulated_study.py runs/paper [--observers 1000]
         [--attention 1,3] [--seed 0]
 
 Reads the run folder (``results.json`` and each scenario room's learned world model), turns

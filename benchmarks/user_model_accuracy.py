@@ -1,7 +1,7 @@
 """Estimation accuracy of the CAV method (``user_model.method: cav``), of the posterior
 (``user_model.method: posterior``, the default) and of AND-search, by number of queries.
 
-    PYTHONHASHSEED=0 .venv/bin/python benchmarks/user_model_accuracy.py [--draws 100] [--seed 0]
+    .venv/bin/python benchmarks/user_model_accuracy.py [--draws 100] [--seed 0]
 
 For each room family (key moved, a second key, door moved, door at another x) of two rooms,
 every candidate other than the agent's own room is taken in turn as the true user model. A

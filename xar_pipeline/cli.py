@@ -1,15 +1,15 @@
 """The ``xar`` command: ``xar run MANIFEST --out DIR``, ``xar validate MANIFEST``,
 ``xar compare A.graphml B.graphml``, ``xar analyze ANSWERS.csv [--out DIR]``.
 
-This is the only module that touches process-wide settings (torch threads, RNG seeding is left
-to SB3's own ``seed=``). User errors print one line and exit with status 2, never a traceback.
+A run's process-wide settings are applied by ``run_experiment`` itself
+(:mod:`xar_pipeline.settings`), so this command and a Python caller get the same results.
+User errors print one line and exit with status 2, never a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 
 from xar_pipeline.errors import XarError
@@ -31,12 +31,6 @@ def main(argv: list[str] | None = None) -> int:
                          "analyze.py or the README")
     analyze.add_argument("--out", help="a folder to write analysis.json into")
     args = parser.parse_args(argv)
-    if args.command == "run" and os.environ.get("PYTHONHASHSEED") != "0":
-        # Graph2Vec (gensim) seeds its vectors with Python's hash(): fix it, or the same
-        # manifest and seed would embed differently in every process.
-        os.execve(sys.executable, [sys.executable, "-m", "xar_pipeline.cli",
-                                   *(sys.argv[1:] if argv is None else argv)],
-                  {**os.environ, "PYTHONHASHSEED": "0"})
     try:
         return COMMANDS[args.command](args)
     except XarError as exc:
@@ -49,14 +43,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args) -> int:
     from xar_pipeline.manifest import load_manifest
-    from xar_pipeline.runner import run_experiment
+    from xar_pipeline import run_experiment
 
     manifest = load_manifest(args.manifest)
-    if manifest.env.id == "keydoor":  # the only experiment with a network (PPO)
-        import torch
-
-        # One thread: with networks this small, a second thread costs more than it gives.
-        torch.set_num_threads(1)
     result = run_experiment(manifest, args.out, log=lambda m: print(m, file=sys.stderr))
     for line in result.summary:
         print(line)

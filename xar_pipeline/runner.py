@@ -98,9 +98,14 @@ RUNNERS = {"keydoor": "xar_pipeline.runner:run_keydoor",
 
 
 def run_experiment(manifest: Any, out_dir: str | Path, log=print) -> RunResult:
-    """Run every stage of ``manifest`` and write the run folder ``out_dir``."""
+    """Run every stage of ``manifest`` and write the run folder ``out_dir``, under the
+    process-wide settings of :func:`xar_pipeline.settings.process_settings` (restored after)."""
+    from xar_pipeline.settings import process_settings
+
     module, function = RUNNERS[manifest.env.id].split(":")
-    return getattr(importlib.import_module(module), function)(manifest, run_folder(out_dir), log)
+    with process_settings(manifest):
+        return getattr(importlib.import_module(module), function)(manifest, run_folder(out_dir),
+                                                                  log)
 
 
 def run_folder(out_dir: str | Path) -> Path:

@@ -43,8 +43,20 @@ def labelled_graph(world_model: WorldModel, label: Callable[[State], str]) -> nx
 class WorldModelEmbedder:
     """Graph2Vec over labelled world models (hyperparameters here, work in :meth:`fit`).
 
-    Reproducible for a given ``seed`` when Python's hash seed is fixed (``PYTHONHASHSEED``;
-    the Makefile and the ``xar`` command set it): gensim seeds word vectors by hashing them.
+    The same graphs and ``seed`` give the same embedding in every process, whatever Python's
+    hash seed (``PYTHONHASHSEED``); ``tests/test_reproducible.py`` checks it. Nothing on the
+    way hashes a string with ``hash()`` or iterates a set of strings:
+
+    - karateclub's Weisfeiler-Lehman features are md5 digests of each node's label and its
+      neighbours' labels, sorted; nodes and neighbours come in insertion order, which
+      :func:`labelled_graph` fixes (states sorted);
+    - gensim (>= 4.0; pyproject asks for >= 4.3) draws Doc2Vec's initial word and document
+      vectors from ``numpy.random.default_rng(seed)`` (``prep_vectors``). Its ``hashfxn``
+      (default ``hash``) seeds only ``seeded_vector`` and ``infer_vector``, which
+      :meth:`fit` never calls (gensim 3 seeded every vector with it); the vocabulary is
+      ordered by count and order of first occurrence, and training, on one worker, draws
+      from ``numpy.random.RandomState(seed)``.
+
     karateclub reseeds numpy's and ``random``'s global generators; their state is restored.
     """
 
