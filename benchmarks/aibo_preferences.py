@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from xar_pipeline.envs.aibo import BEHAVIOURS, Preferences, running
-from xar_pipeline.manifest import load_manifest
-from xar_pipeline.runner_aibo import favourite_sequence, user_sessions
+from xar_pipeline.run import load_manifest
+from xar_pipeline.studies.petrobot.run import favourite_sequence, user_sessions
 
 MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "aibo_preferences.yaml"
 

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from xar_pipeline.envs.aibo import FULL, PLAYING, SURVIVAL_ACTIONS
-from xar_pipeline.manifest import load_manifest
-from xar_pipeline.runner_aibo import PAPER_SURVIVAL_TABLE, train_survival
+from xar_pipeline.run import load_manifest
+from xar_pipeline.studies.petrobot.run import PAPER_SURVIVAL_TABLE, train_survival
 
 MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "aibo_survival.yaml"
 

@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from xar_pipeline.agents import PPOAgent
 from xar_pipeline.agents.evaluate import plan
 from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics, KeyDoorView
 from xar_pipeline.importance import concept_realizer, explain_plan
@@ -29,8 +28,8 @@ from xar_pipeline.importance.ate import (
     monte_carlo_expected_reward,
 )
 from xar_pipeline.importance.concepts import ActionConcept, shap_importance
-from xar_pipeline.manifest import parse_manifest
-from xar_pipeline.runner import make_env, scenario_rewards
+from xar_pipeline.run import parse_manifest
+from xar_pipeline.studies.keydoor.run import load_policy, make_env, scenario_rewards
 from xar_pipeline.world_model import enumerate_world_model
 
 
@@ -42,7 +41,7 @@ def main() -> None:
     torch.set_num_threads(1)
     run = Path(args.run)
     manifest = parse_manifest(json.loads((run / "results.json").read_text())["manifest"])
-    agent = PPOAgent.load(run / "policy.zip")
+    agent = load_policy(manifest, run / "policy.zip")
     layout = manifest.layout(manifest.scenarios[0])
     room = layout.room
     view, dynamics = KeyDoorView(room), KeyDoorDynamics(room)

@@ -55,12 +55,13 @@ from xar_pipeline._files import write_json
 from xar_pipeline.agents.evaluate import plan
 from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics, KeyDoorLayout, KeyDoorView
 from xar_pipeline.importance import ImportanceConfig, explain_plan
-from xar_pipeline.manifest import load_manifest
-from xar_pipeline.runner import (
+from xar_pipeline.run import load_manifest
+from xar_pipeline.studies.keydoor.run import (
     EXPERIENCE_FILE,
     POLICY_FILE,
     TRAINING_MARKER,
     load_finished_training,
+    load_policy,
     make_env,
     scenario_rewards,
     split_layouts,
@@ -117,16 +118,14 @@ def trained_agent(manifest, train_layouts: list[KeyDoorLayout], folder: Path, lo
     """The agent trained on ``train_layouts`` with the manifest's settings: from ``folder`` when
     it holds that training (as a run folder ``xar run`` would reuse), else trained now."""
     fingerprint = training_fingerprint(manifest, train_layouts)
-    reused = load_finished_training(folder, fingerprint)
+    reused = load_finished_training(folder, fingerprint, manifest)
     if reused is not None:
         return reused[0]
     settings = training_settings(manifest, train_layouts)
     marker = folder / TRAINING_MARKER
     if marker.is_file() and json.loads(marker.read_text()).get("settings") == settings:
         # the same training, written by another package version: its fingerprint differs
-        from xar_pipeline.agents import PPOAgent
-
-        return PPOAgent.load(folder / POLICY_FILE)
+        return load_policy(manifest, folder / POLICY_FILE)
     log(f"seed {manifest.seed}: training into {folder} (a few minutes)")
     folder.mkdir(parents=True, exist_ok=True)
     marker.unlink(missing_ok=True)  # written last, as the runner does

@@ -17,8 +17,8 @@ import dataclasses
 import numpy as np
 
 from xar_pipeline.importance.success import compare
-from xar_pipeline.manifest import load_manifest
-from xar_pipeline.runner_cruz import METHODS, success_tables, task_seeds, train
+from xar_pipeline.run import load_manifest
+from xar_pipeline.studies.gridworld.run import METHODS, success_tables, task_seeds, train
 
 
 def main() -> None:

@@ -19,9 +19,9 @@ from xar_pipeline.envs.aibo import (
     survival_state_of_label,
 )
 from xar_pipeline.errors import ManifestError
-from xar_pipeline.manifest import load_manifest
-from xar_pipeline.runner import run_experiment
-from xar_pipeline.runner_aibo import favourite_sequence, user_sessions
+from xar_pipeline.run import load_manifest
+from xar_pipeline.run import run_experiment
+from xar_pipeline.studies.petrobot.run import favourite_sequence, user_sessions
 from xar_pipeline.world_model import load_world_model
 
 from tests.cli import xar

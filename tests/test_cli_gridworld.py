@@ -10,8 +10,8 @@ import yaml
 from PIL import Image
 
 from xar_pipeline.errors import ManifestError
-from xar_pipeline.manifest import load_manifest
-from xar_pipeline.runner import run_experiment
+from xar_pipeline.run import load_manifest
+from xar_pipeline.run import run_experiment
 from xar_pipeline.world_model import load_world_model
 
 from tests.cli import xar

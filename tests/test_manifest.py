@@ -1,7 +1,7 @@
 import pytest
 
 from xar_pipeline.errors import ManifestError
-from xar_pipeline.manifest import load_manifest, parse_manifest
+from xar_pipeline.run import load_manifest, parse_manifest
 
 SCENARIO = {"id": "s", "layout": {"keys": [[1, 4]], "door": [3, 2]}}
 

@@ -15,7 +15,7 @@ import torch
 import xar_pipeline
 from tests.tiny_manifest import write_tiny
 from xar_pipeline.envs.keydoor import KeyDoorLayout
-from xar_pipeline.manifest import load_manifest
+from xar_pipeline.run import load_manifest
 from xar_pipeline.settings import process_settings
 from xar_pipeline.user_model import candidate_graphs, candidate_layouts
 from xar_pipeline.user_model.embed import WorldModelEmbedder

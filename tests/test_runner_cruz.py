@@ -9,8 +9,13 @@ import pytest
 from xar_pipeline.agents.tabular import TabularAgent, TabularConfig
 from xar_pipeline.envs.gridworld import ACTION_NAMES, GridWorld, state_label
 from xar_pipeline.importance.success import LearningBased, MemoryBased
-from xar_pipeline.manifest import GRID_TASKS, GridAgentConfig, GridEnvConfig, GridManifest
-from xar_pipeline.runner_cruz import (
+from xar_pipeline.studies.gridworld.manifest import (
+    GRID_TASKS,
+    GridAgentConfig,
+    GridEnvConfig,
+    GridManifest,
+)
+from xar_pipeline.studies.gridworld.run import (
     METHODS,
     Trained,
     explain,

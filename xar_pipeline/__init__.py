@@ -11,8 +11,8 @@ from xar_pipeline.types import EvaluationResult, Policy, State, Transition, Worl
 
 
 def run_experiment(manifest, out_dir, log=print):
-    """Run ``manifest`` into the run folder ``out_dir``; see :mod:`xar_pipeline.runner`."""
-    from xar_pipeline.runner import run_experiment as run  # torch loads only when a run starts
+    """Run ``manifest`` into the run folder ``out_dir``; see :mod:`xar_pipeline.run`."""
+    from xar_pipeline.run import run_experiment as run  # torch loads only when a run starts
 
     return run(manifest, out_dir, log)
 

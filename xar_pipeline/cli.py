@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    from xar_pipeline.manifest import load_manifest
+    from xar_pipeline.run import load_manifest
     from xar_pipeline import run_experiment
 
     manifest = load_manifest(args.manifest)
@@ -54,7 +54,7 @@ def _run(args) -> int:
 
 
 def _validate(args) -> int:
-    from xar_pipeline.manifest import load_manifest
+    from xar_pipeline.run import load_manifest
 
     manifest = load_manifest(args.manifest)
     print(f"{args.manifest}: valid ({manifest.env.id} experiment "

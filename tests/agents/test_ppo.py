@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from xar_pipeline.agents import PPOAgent, PPOConfig, evaluate_policy, make_vec_env
-from xar_pipeline.envs.keydoor import KeyDoorEnv, symbolic_observation
+from xar_pipeline.envs.keydoor import KeyDoorEnv, keydoor_spaces, symbolic_observation
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.types import Policy
 
@@ -36,9 +36,12 @@ def test_satisfies_the_policy_protocol(agent):
     np.testing.assert_allclose(agent.action_probs(observations()[:1]), probs[:1], rtol=1e-6)
 
 
+SPACES = keydoor_spaces(5, "symbolic")
+
+
 def test_save_and_load_keep_the_policy(agent, tmp_path):
     path = agent.save(tmp_path / "policy.zip")
-    loaded = PPOAgent.load(path)
+    loaded = PPOAgent.load(path, *SPACES)
     np.testing.assert_allclose(loaded.action_probs(observations()),
                                agent.action_probs(observations()), rtol=1e-6)
 
@@ -47,7 +50,52 @@ def test_loading_garbage_is_a_clear_error(tmp_path):
     bad = tmp_path / "policy.zip"
     bad.write_bytes(b"no zip")
     with pytest.raises(RunFolderError, match="cannot load the saved policy"):
-        PPOAgent.load(bad)
+        PPOAgent.load(bad, *SPACES)
+
+
+class _CreatesAFile:
+    """Unpickled, it creates the file it names: what a crafted policy.zip could run."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def test_loading_unpickles_nothing_from_the_file(agent, tmp_path):
+    """A zip whose pickled entries would create a file when unpickled: loading it runs none
+    of them, and the policy still acts as saved."""
+    import base64
+    import json
+    import pickle
+    import zipfile
+
+    path = agent.save(tmp_path / "policy.zip")
+    marker = tmp_path / "ran"
+    payload = {":type:": "x", ":serialized:": base64.b64encode(
+        pickle.dumps(_CreatesAFile(marker))).decode()}
+    crafted = tmp_path / "crafted.zip"
+    with zipfile.ZipFile(path) as source, zipfile.ZipFile(crafted, "w") as target:
+        for item in source.infolist():
+            content = source.read(item.filename)
+            if item.filename == "data":
+                data = json.loads(content)
+                for key in ("learning_rate", "observation_space", "not_a_setting"):
+                    data[key] = payload
+                content = json.dumps(data).encode()
+            target.writestr(item, content)
+    loaded = PPOAgent.load(crafted, *SPACES)
+    assert not marker.exists()
+    np.testing.assert_allclose(loaded.action_probs(observations()),
+                               agent.action_probs(observations()), rtol=1e-6)
+
+
+def test_a_policy_for_another_room_size_is_a_clear_error(agent, tmp_path):
+    """The 9 numbers fit any size; a 7x7 view does not fit them: the weights do not load."""
+    path = agent.save(tmp_path / "policy.zip")
+    with pytest.raises(RunFolderError, match="cannot load the saved policy"):
+        PPOAgent.load(path, *keydoor_spaces(5, "egocentric"))
 
 
 def test_same_seed_trains_the_same_policy(agent):

@@ -25,7 +25,7 @@ from xar_pipeline.importance.replan import (
     optimal_expected_reward,
     replan_importance,
 )
-from xar_pipeline.manifest import parse_manifest
+from xar_pipeline.run import parse_manifest
 from xar_pipeline.types import Transition
 from xar_pipeline.world_model import enumerate_world_model
 

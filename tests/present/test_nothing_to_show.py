@@ -5,8 +5,8 @@ import pytest
 from PIL import Image
 
 from xar_pipeline.present import explain_scenario
-from xar_pipeline.present.keydoor_report import scenario_sections
-from xar_pipeline.present.report import Section, render
+from xar_pipeline.studies.keydoor.report import scenario_sections
+from xar_pipeline.present.report import render
 from xar_pipeline.present.verbal import NO_PLAN, NOTHING_TO_SHOW
 
 from tests.present.scenes import model_view

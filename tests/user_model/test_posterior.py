@@ -9,8 +9,8 @@ import pytest
 
 from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout
 from xar_pipeline.errors import ManifestError
-from xar_pipeline.manifest import parse_manifest
-from xar_pipeline.runner import user_model_result
+from xar_pipeline.run import parse_manifest
+from xar_pipeline.studies.keydoor.run import user_model_result
 from xar_pipeline.user_model import (
     Query,
     UserModelConfig,

@@ -3,6 +3,8 @@ protocol, trains in chunks with early stopping, and saves atomically."""
 
 from __future__ import annotations
 
+import json
+import zipfile
 from pathlib import Path
 from typing import Callable
 
@@ -11,6 +13,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from xar_pipeline._files import write_atomic
@@ -59,12 +62,32 @@ class PPOAgent:
         return write_atomic(path, lambda tmp: self.model.save(tmp))
 
     @classmethod
-    def load(cls, path: str | Path) -> "PPOAgent":
+    def load(cls, path: str | Path, observation_space: gym.Space,
+             action_space: gym.Space) -> "PPOAgent":
+        """A saved model, for acting: its network weights and settings, never its pickled
+        entries. SB3 pickles the schedules, spaces and classes into the zip with cloudpickle;
+        unpickling runs whatever code a file names (a crafted zip could do anything), and a
+        pickled schedule names the module it was defined in, so it breaks when that module
+        moves. Every pickled entry is replaced instead (SB3's ``custom_objects``): the spaces
+        by the env's, the classes and schedules by SB3's own defaults."""
         try:
-            return cls(PPO.load(path, device="cpu"))
-        except (OSError, ValueError, KeyError, RuntimeError) as exc:
+            custom = {key: None for key in _pickled_entries(path)}
+            custom.update(policy_class=ActorCriticPolicy, observation_space=observation_space,
+                          action_space=action_space, learning_rate=0.0,
+                          lr_schedule=lambda _: 0.0, clip_range=0.2)
+            return cls(PPO.load(path, device="cpu", custom_objects=custom))
+        except (OSError, ValueError, KeyError, RuntimeError, zipfile.BadZipFile,
+                json.JSONDecodeError) as exc:
             raise RunFolderError(f"{path}: cannot load the saved policy ({exc}); delete it and "
                                  "the training marker beside it to train again") from None
+
+
+def _pickled_entries(path: str | Path) -> list[str]:
+    """The keys of an SB3 zip's ``data`` whose values are cloudpickled."""
+    with zipfile.ZipFile(path) as archive:
+        data = json.loads(archive.read("data"))
+    return [key for key, value in data.items()
+            if isinstance(value, dict) and ":serialized:" in value]
 
 
 def make_vec_env(make_env: Callable[[int], gym.Env], n_envs: int, seed: int) -> DummyVecEnv:

@@ -431,6 +431,15 @@ class KeyDoorDynamics:
         return [(next_state, 1.0, 1.0 if reached_goal else 0.0, reached_goal)]
 
 
+def keydoor_spaces(size: int, observation: str) -> tuple[spaces.Box, spaces.Discrete]:
+    """The observation and action spaces of a ``size`` room in an observation mode."""
+    if observation == "symbolic":
+        seen = spaces.Box(0, size - 1, shape=(9,), dtype=np.float32)
+    else:
+        seen = spaces.Box(0, 255, shape=(VIEW_SIZE, VIEW_SIZE, 3), dtype=np.uint8)
+    return seen, spaces.Discrete(len(Action))
+
+
 class KeyDoorEnv(MiniGridEnv):
     """The key/door world; see the module docstring for the full spec."""
 
@@ -480,12 +489,7 @@ class KeyDoorEnv(MiniGridEnv):
             agent_view_size=VIEW_SIZE,
             render_mode=render_mode,
         )
-        self.action_space = spaces.Discrete(len(Action))
-        if observation == "symbolic":
-            self.observation_space = spaces.Box(0, size - 1, shape=(9,), dtype=np.float32)
-        else:
-            self.observation_space = spaces.Box(0, 255, shape=(VIEW_SIZE, VIEW_SIZE, 3),
-                                                dtype=np.uint8)
+        self.observation_space, self.action_space = keydoor_spaces(size, observation)
         self.layout: KeyDoorLayout = self.layouts[0]
         self.state: State = self.layout.start_states()[0]
         self._built_for: tuple | None = None  # (layout, key_taken, door_open) of self.grid

@@ -82,7 +82,7 @@ from xar_pipeline.envs.aibo import (
 )
 from xar_pipeline.importance.ate import MarkovChainModel, exact_expected_reward
 from xar_pipeline.importance.success import LearningBased, MemoryBased, exact_success
-from xar_pipeline.manifest import PreferenceManifest, SurvivalManifest
+from xar_pipeline.studies.petrobot.manifest import PreferenceManifest, SurvivalManifest
 from xar_pipeline.present import report
 from xar_pipeline.present.plots import (
     episode_length_bars,
@@ -104,7 +104,7 @@ from xar_pipeline.present.verbal import (
     why_not_technical,
     why_technical,
 )
-from xar_pipeline.runner import RunResult, versions
+from xar_pipeline.run import RunResult, versions
 from xar_pipeline.types import State
 from xar_pipeline.world_model import build_world_model, enumerate_world_model, save_world_models
 

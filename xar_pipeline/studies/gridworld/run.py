@@ -46,7 +46,7 @@ from xar_pipeline.importance.success import (
     exact_success,
     introspection_success,
 )
-from xar_pipeline.manifest import GRID_TASKS, GridManifest
+from xar_pipeline.studies.gridworld.manifest import GRID_TASKS, GridManifest
 from xar_pipeline.present import report
 from xar_pipeline.present.plots import action_grid_heatmap, agreement_scatter
 from xar_pipeline.present.verbal import (
@@ -57,7 +57,7 @@ from xar_pipeline.present.verbal import (
     why_not_technical,
     why_technical,
 )
-from xar_pipeline.runner import RunResult, versions
+from xar_pipeline.run import RunResult, versions
 from xar_pipeline.world_model import (
     build_world_model,
     enumerate_world_model,

@@ -1,7 +1,4 @@
-"""``run_experiment(manifest, out_dir)``: the stages in order, top to bottom.
-
-:func:`run_experiment` hands a manifest to the runner of its kind (``env.id``); the key/door
-study of seed 001, below, is the main one:
+"""The key/door study of seed 001 (``env.id: keydoor``): the stages in order, top to bottom.
 
 1. split the room's layouts into training and held-out ones;
 2. train PPO on the training layouts, recording every transition it experiences
@@ -24,15 +21,11 @@ study of seed 001, below, is the main one:
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
-import platform
 import sys
 import time
-from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from PIL import Image
@@ -49,16 +42,18 @@ from xar_pipeline.envs.keydoor import (
     KeyDoorLayout,
     KeyDoorView,
     all_layouts,
+    keydoor_spaces,
     state_label,
 )
 from xar_pipeline.errors import ManifestError, RunFolderError
+from xar_pipeline.run import RunResult, versions
 from xar_pipeline.evaluation import evaluate_explanations
 from xar_pipeline.evaluation.keydoor import study_scenario
 from xar_pipeline.evaluation.tables import report_sections as evaluation_sections
 from xar_pipeline.importance import RewardModel, explain_plan
-from xar_pipeline.manifest import Manifest
+from xar_pipeline.studies.keydoor.manifest import Manifest
 from xar_pipeline.present import ModelView, explain_scenario
-from xar_pipeline.present.keydoor_report import keydoor_sections
+from xar_pipeline.studies.keydoor.report import keydoor_sections
 from xar_pipeline.present.report import write_report
 from xar_pipeline.types import Scene
 from xar_pipeline.user_model import estimate_from_queries, parse_query
@@ -79,46 +74,6 @@ if TYPE_CHECKING:
 POLICY_FILE = "policy.zip"
 EXPERIENCE_FILE = "experience.npz"
 TRAINING_MARKER = "training.json"  # written last: its presence means training finished
-PACKAGES = ("torch", "stable-baselines3", "gymnasium", "minigrid", "networkx", "numpy")
-
-
-@dataclass(frozen=True)
-class RunResult:
-    out_dir: Path
-    results: dict[str, Any]
-    summary: tuple[str, ...] = ()  # a few lines for the terminal
-
-
-#: ``env.id`` -> the runner of that kind of experiment, as "module:function" (imported when
-#: used).
-RUNNERS = {"keydoor": "xar_pipeline.runner:run_keydoor",
-           "gridworld": "xar_pipeline.runner_cruz:run_gridworld",
-           "aibo_survival": "xar_pipeline.runner_aibo:run_survival",
-           "aibo_preferences": "xar_pipeline.runner_aibo:run_preferences"}
-
-
-def run_experiment(manifest: Any, out_dir: str | Path, log=print) -> RunResult:
-    """Run every stage of ``manifest`` and write the run folder ``out_dir``, under the
-    process-wide settings of :func:`xar_pipeline.settings.process_settings` (restored after)."""
-    from xar_pipeline.settings import process_settings
-
-    module, function = RUNNERS[manifest.env.id].split(":")
-    with process_settings(manifest):
-        return getattr(importlib.import_module(module), function)(manifest, run_folder(out_dir),
-                                                                  log)
-
-
-def run_folder(out_dir: str | Path) -> Path:
-    """``out_dir``, created if needed; an error if it is a file."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise RunFolderError(f"{out}: exists and is not a folder; give --out a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RunFolderError(f"{out}: cannot create the run folder ({exc.strerror}); give "
-                             "--out a folder you can write to") from None
-    return out
 
 
 def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
@@ -138,7 +93,7 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
 
     # 2. Training, or the finished training already in the run folder.
     fingerprint = training_fingerprint(manifest, train_layouts)
-    reused = load_finished_training(out, fingerprint)
+    reused = load_finished_training(out, fingerprint, manifest)
     if reused is not None:
         agent, experience, training_log = reused
         log(f"reusing the finished training in {out / TRAINING_MARKER}")
@@ -307,7 +262,7 @@ def training_fingerprint(manifest: Manifest, train_layouts: list[KeyDoorLayout])
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
 
 
-def load_finished_training(out: Path, fingerprint: str):
+def load_finished_training(out: Path, fingerprint: str, manifest: Manifest):
     marker = out / TRAINING_MARKER
     if not marker.is_file():
         return None
@@ -322,9 +277,14 @@ def load_finished_training(out: Path, fingerprint: str):
         if not (out / name).is_file():
             raise RunFolderError(f"{out / name}: missing although {marker} says training "
                                  "finished; delete the marker to train again")
+    return load_policy(manifest, out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
+
+
+def load_policy(manifest: Manifest, path: Path) -> PPOAgent:
+    """The saved policy of a training with the manifest's settings (its spaces are the env's)."""
     from xar_pipeline.agents.ppo import PPOAgent  # torch: only key/door runs load it
 
-    return PPOAgent.load(out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
+    return PPOAgent.load(path, *keydoor_spaces(manifest.env.size, manifest.env.observation))
 
 
 def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, check_seed: int):
@@ -437,13 +397,3 @@ def render_start(manifest: Manifest, layout: KeyDoorLayout, path: Path) -> Path:
     env.reset(seed=0)
     frame = Image.fromarray(env.get_frame(highlight=False))
     return write_atomic(path, lambda tmp: frame.save(tmp, format="PNG"))
-
-
-def versions() -> dict[str, str]:
-    found = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            found[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            found[name] = "not installed"
-    return found

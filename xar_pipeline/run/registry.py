@@ -1,0 +1,83 @@
+"""The one registry: ``env.id`` -> the study that runs it (its manifest class, the manifest's
+extra checks and its runner), and reading a manifest file into the right class.
+
+Entries name modules as strings, imported when used: ``xar validate`` loads only the chosen
+study's manifest module, and only a run loads torch.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from xar_pipeline.config import convert
+from xar_pipeline.errors import ManifestError
+
+
+@dataclass(frozen=True)
+class Study:
+    """Where one study's parts live, each as ``"module:name"``."""
+
+    manifest: str   # the manifest dataclass
+    check: str      # check(manifest, source): what the converter cannot see (raises)
+    runner: str     # run(manifest, out, log) -> RunResult
+
+    def load(self, part: str) -> Any:
+        module, name = getattr(self, part).split(":")
+        return getattr(importlib.import_module(module), name)
+
+
+STUDIES: dict[str, Study] = {
+    "keydoor": Study("xar_pipeline.studies.keydoor.manifest:Manifest",
+                     "xar_pipeline.studies.keydoor.manifest:check",
+                     "xar_pipeline.studies.keydoor.run:run_keydoor"),
+    "gridworld": Study("xar_pipeline.studies.gridworld.manifest:GridManifest",
+                       "xar_pipeline.studies.gridworld.manifest:check",
+                       "xar_pipeline.studies.gridworld.run:run_gridworld"),
+    "aibo_survival": Study("xar_pipeline.studies.petrobot.manifest:SurvivalManifest",
+                           "xar_pipeline.studies.petrobot.manifest:check_survival",
+                           "xar_pipeline.studies.petrobot.run:run_survival"),
+    "aibo_preferences": Study("xar_pipeline.studies.petrobot.manifest:PreferenceManifest",
+                              "xar_pipeline.studies.petrobot.manifest:check_preferences",
+                              "xar_pipeline.studies.petrobot.run:run_preferences"),
+}
+
+
+def load_manifest(path: str | Path) -> Any:
+    """Read and validate a manifest file. Raises :class:`ManifestError` on any problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise ManifestError(f"{path}: no such manifest file")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise ManifestError(f"{path}: not a UTF-8 text file") from None
+    except yaml.YAMLError as exc:
+        raise ManifestError(f"{path}: not valid YAML: {exc}") from None
+    if data is None:
+        raise ManifestError(f"{path}: the manifest is empty; it needs at least a name")
+    return parse_manifest(data, source=str(path))
+
+
+def parse_manifest(data: Any, source: str = "manifest") -> Any:
+    """Validate already-parsed manifest data (a mapping); ``env.id`` picks the study."""
+    if not isinstance(data, dict):
+        raise ManifestError(f"{source}: top level: got {data!r} ({type(data).__name__}); "
+                            "expected a mapping with at least a name")
+    env = data.get("env", {})
+    if not isinstance(env, dict):
+        raise ManifestError(f"{source}: env: got {env!r} ({type(env).__name__}); expected a "
+                            "mapping, e.g. {id: keydoor, size: 7}")
+    env_id = env.get("id", "keydoor")
+    if not isinstance(env_id, str) or env_id not in STUDIES:
+        raise ManifestError(f"{source}: env.id: got {env_id!r}; allowed: "
+                            f"{', '.join(map(repr, STUDIES))}")
+    study = STUDIES[env_id]
+    manifest = convert(data, study.load("manifest"), "", source)
+    check: Callable[[Any, str], None] = study.load("check")
+    check(manifest, source)
+    return manifest

@@ -1,0 +1,1 @@
+"""The gridworld study: manifest.py, run.py (read top to bottom), report.py."""

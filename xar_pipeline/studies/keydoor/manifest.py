@@ -1,0 +1,121 @@
+"""The key/door study's manifest (Sakai, Nagai & Abe 2023): its sections and checks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from xar_pipeline.agents.ppo_config import PPOConfig
+from xar_pipeline.config import ManifestBase
+from xar_pipeline.envs.keydoor import OBSERVATION_MODES, KeyDoorLayout
+from xar_pipeline.errors import ManifestError, QueryError
+from xar_pipeline.evaluation import EvaluationConfig
+from xar_pipeline.importance import ImportanceConfig
+from xar_pipeline.user_model import FAMILIES, UserModelConfig, candidate_layouts, parse_query
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    id: str = field(default="keydoor", metadata={"choices": ("keydoor",)})
+    size: int = field(default=7, metadata={"min": 5, "max": 32})
+    observation: str = field(default="symbolic", metadata={"choices": OBSERVATION_MODES})
+    n_keys: int = field(default=1, metadata={"min": 1, "max": 3})
+    max_steps: int | None = field(default=None, metadata={"min": 1})
+    holdout_fraction: float = field(default=0.2, metadata={"min": 0.01, "max": 0.9})
+
+
+@dataclass(frozen=True)
+class TrainingConfig(PPOConfig):
+    algorithm: str = field(default="ppo", metadata={"choices": ("ppo",)})
+    eval_episodes: int = field(default=300, metadata={"min": 1})
+
+
+@dataclass(frozen=True)
+class WorldModelConfig:
+    min_transitions: int = field(default=2000, metadata={"min": 0})
+    max_exploration_episodes: int = field(default=200, metadata={"min": 0})
+
+
+@dataclass(frozen=True)
+class LayoutConfig:
+    keys: tuple[tuple[int, int], ...]
+    door: tuple[int, int]
+    agent: tuple[int, int, int] | None = None
+
+
+@dataclass(frozen=True)
+class UserQueriesConfig:
+    family: str = field(metadata={"choices": FAMILIES})
+    true_layout: LayoutConfig
+    queries: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    id: str = field(metadata={"pattern": r"[A-Za-z0-9][A-Za-z0-9_.-]*"})  # names files
+    layout: LayoutConfig
+    user_model: UserQueriesConfig | None = None
+    #: names for cells the explanations mention: {A: [1, 2], B: [2, 4]} -> "location A"
+    locations: dict[str, tuple[int, int]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Manifest(ManifestBase):
+    env: EnvConfig = EnvConfig()
+    training: TrainingConfig = TrainingConfig()
+    world_model: WorldModelConfig = WorldModelConfig()
+    importance: ImportanceConfig | None = ImportanceConfig()
+    user_model: UserModelConfig = UserModelConfig()
+    scenarios: tuple[ScenarioConfig, ...] = ()
+    evaluation: EvaluationConfig | None = None   # simulated observers of question 1
+
+    def layout(self, scenario: ScenarioConfig) -> KeyDoorLayout:
+        return KeyDoorLayout(self.env.size, scenario.layout.keys, scenario.layout.door,
+                             scenario.layout.agent)
+
+
+def check(manifest: Manifest, source: str) -> None:
+    if manifest.importance is not None and manifest.env.observation != "symbolic":
+        raise ManifestError(f"{source}: importance: needs env.observation 'symbolic' (SHAP "
+                            "queries the policy through the subjective recoding of the "
+                            f"symbolic observation), got {manifest.env.observation!r}; set "
+                            "importance: null to skip the importance stage")
+    widest = (manifest.env.size - 4) * (manifest.env.size - 2)  # cells left of the wall, at most
+    if manifest.env.n_keys >= widest:
+        raise ManifestError(f"{source}: env.n_keys: got {manifest.env.n_keys}; a "
+                            f"{manifest.env.size}x{manifest.env.size} room has at most {widest} "
+                            "cells left of the wall and the agent needs one: allowed: at most "
+                            f"{widest - 1}")
+    ids = [s.id for s in manifest.scenarios]
+    for i, scenario in enumerate(manifest.scenarios):
+        if ids.index(scenario.id) != i:
+            raise ManifestError(f"{source}: scenarios[{i}].id: got {scenario.id!r}, which "
+                                f"scenarios[{ids.index(scenario.id)}] already uses; ids must "
+                                "be unique")
+        for fld, message in manifest.layout(scenario).problems():
+            where = "env.size" if fld == "size" else f"scenarios[{i}].layout.{fld}"
+            raise ManifestError(f"{source}: {where}: {message}")
+        if scenario.user_model is not None:
+            _check_user_queries(manifest, scenario, f"{source}: scenarios[{i}].user_model")
+        for name, (x, y) in scenario.locations.items():
+            if not (0 < x < manifest.env.size - 1 and 0 < y < manifest.env.size - 1):
+                raise ManifestError(f"{source}: scenarios[{i}].locations.{name}: got [{x}, {y}]; "
+                                    "allowed: a cell inside the outer wall, 1.."
+                                    f"{manifest.env.size - 2} for x and y")
+
+
+
+def _check_user_queries(manifest: "Manifest", scenario: "ScenarioConfig", where: str) -> None:
+    """The true layout must be one of the family's candidates; every query must parse."""
+    layout, queries = manifest.layout(scenario), scenario.user_model
+    room = layout.room
+    true = KeyDoorLayout(layout.size, queries.true_layout.keys, queries.true_layout.door)
+    candidates = {(c.keys, c.door) for c in candidate_layouts(room, queries.family)}
+    if (true.keys, true.door) not in candidates:
+        raise ManifestError(f"{where}.true_layout: keys {[list(k) for k in true.keys]}, door "
+                            f"{list(true.door)} is not a candidate of family "
+                            f"{queries.family!r} for this room")
+    for j, text in enumerate(queries.queries):
+        try:
+            parse_query(text, room)
+        except QueryError as exc:
+            raise ManifestError(f"{where}.queries[{j}]: {exc}") from None

@@ -1,0 +1,1 @@
+"""The petrobot study: manifest.py, run.py (read top to bottom), report.py."""
