@@ -1,1 +1,1 @@
-"""The gridworld study: manifest.py, run.py (read top to bottom), report.py."""
+"""The grid-world study of Cruz et al.: manifest.py (its sections and checks), run.py (the runner, with its report sections)."""

@@ -1,1 +1,1 @@
-"""The keydoor study: manifest.py, run.py (read top to bottom), report.py."""
+"""The key/door study of Sakai, Nagai & Abe: manifest.py (its sections and checks), run.py (the runner, read top to bottom), report.py (its report sections)."""

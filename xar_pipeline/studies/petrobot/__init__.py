@@ -1,1 +1,1 @@
-"""The petrobot study: manifest.py, run.py (read top to bottom), report.py."""
+"""The pet-robot studies of Castro-González et al.: manifest.py (battery survival and user preferences), run.py (both runners, with their report sections)."""
