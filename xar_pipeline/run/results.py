@@ -1,0 +1,28 @@
+"""``results.json``: the header every study's results start with, and the one writer.
+
+The run-folder contract (README, "Run folder"): ``xar_version``, ``seed``, ``manifest``,
+``versions`` and ``timings`` head every study's results; each study adds its own keys.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+from xar_pipeline import __version__
+from xar_pipeline._files import write_json
+
+RESULTS_FILE = "results.json"
+
+
+def results_header(manifest: Any, timings: Mapping[str, float]) -> dict[str, Any]:
+    """The contract's first keys, from the manifest and the stage timings."""
+    from xar_pipeline.run import versions
+
+    return {"xar_version": __version__, "seed": manifest.seed, "manifest": manifest.to_dict(),
+            "versions": versions(), "timings": dict(timings)}
+
+
+def write_results(out: Path, header: Mapping[str, Any], body: Mapping[str, Any]) -> Path:
+    """``out/results.json``: the header, then the study's own keys (atomically)."""
+    return write_json(out / RESULTS_FILE, {**header, **body})
