@@ -278,6 +278,12 @@ def transition(layout: KeyDoorLayout, state: State, action: int) -> tuple[State,
     return state, False
 
 
+def goal_reward(step: int, max_steps: int) -> float:
+    """The reward of reaching the goal at episode step ``step``: ``1 - 0.9 step / max_steps``
+    (MiniGrid's, so that a shorter way pays more)."""
+    return 1.0 - 0.9 * step / max_steps
+
+
 def symbolic_observation(layout: KeyDoorLayout, state: State) -> np.ndarray:
     """The paper's 9-number observation of ``state`` (see the module docstring)."""
     x, y, d, key_taken, door_open = state
@@ -513,7 +519,7 @@ class KeyDoorEnv(MiniGridEnv):
         next_state, reached_goal = transition(self.layout, self.state, int(action))
         if next_state != self.state:
             self.set_state(next_state)
-        reward = 1.0 - 0.9 * self.step_count / self.max_steps if reached_goal else 0.0
+        reward = goal_reward(self.step_count, self.max_steps) if reached_goal else 0.0
         truncated = not reached_goal and self.step_count >= self.max_steps
         return self._observe(), reward, reached_goal, truncated, {}
 

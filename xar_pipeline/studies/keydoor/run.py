@@ -24,6 +24,7 @@ import hashlib
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -42,11 +43,15 @@ from xar_pipeline.envs.keydoor import (
     KeyDoorLayout,
     KeyDoorView,
     all_layouts,
+    goal_reward,
     keydoor_spaces,
     state_label,
 )
 from xar_pipeline.errors import ManifestError, RunFolderError
-from xar_pipeline.run import RunResult, versions
+from xar_pipeline.run import RunResult
+from xar_pipeline.run.results import results_header, write_results
+from xar_pipeline.run.seeds import Seeds, derive
+from xar_pipeline.run.timer import Timings
 from xar_pipeline.evaluation import evaluate_explanations
 from xar_pipeline.evaluation.keydoor import study_scenario
 from xar_pipeline.evaluation.tables import report_sections as evaluation_sections
@@ -76,158 +81,177 @@ EXPERIENCE_FILE = "experience.npz"
 TRAINING_MARKER = "training.json"  # written last: its presence means training finished
 
 
+#: the study's seeds, each derived from the manifest's root seed (run/seeds.py), in this order
+SEEDS = ("train", "check", "evaluate", "explore", "importance", "user_model", "present",
+         "observers")
+
+
 def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
     """The key/door study: every stage of seed 001, into the run folder ``out``."""
-    (train_seed, check_seed, eval_seed, explore_seed, importance_seed, user_model_seed,
-     present_seed, observer_seed) = (int(s.generate_state(1)[0])
-                                     for s in np.random.SeedSequence(manifest.seed).spawn(8))
-    timings: dict[str, float] = {}
-
+    seeds, timings = Seeds(manifest.seed, SEEDS), Timings()
     # 1. Layouts: scenario rooms are always trained on (their learned world models come from
     #    that experience); a fixed share of the others is held out for evaluation.
-    scenario_layouts = {s.id: manifest.layout(s) for s in manifest.scenarios}
-    locations = {s.id: s.locations for s in manifest.scenarios}
-    query_texts = {s.id: s.user_model.queries if s.user_model else () for s in manifest.scenarios}
-    scenario_rooms = {l.room.layout_id: l.room for l in scenario_layouts.values()}
-    train_layouts, held_out = split_layouts(manifest, scenario_rooms, manifest.seed)
-
+    layouts = {s.id: manifest.layout(s) for s in manifest.scenarios}
+    rooms = {layout.room.layout_id: layout.room for layout in layouts.values()}
+    train_layouts, held_out = split_layouts(manifest, rooms, manifest.seed)
     # 2. Training, or the finished training already in the run folder.
+    agent, experience, training_log = trained_agent(manifest, train_layouts, out, seeds, log)
+    timings["train"] = training_log["seconds"]
+    # 3. Evaluation on layouts never trained on.
+    with timings.stage("evaluate"):
+        policy = evaluate(manifest, agent, held_out, seeds["evaluate"])
+    # 4. World models of each scenario room: learned and ideal, saved and compared.
+    with timings.stage("world_models"):
+        models = room_world_models(manifest, agent, experience, rooms, out, seeds["explore"])
+    # 5. The user's world model, for scenarios with queries.
+    with timings.stage("user_model"):
+        user_models = {s.id: user_model_result(manifest, s, models.learned, seeds["user_model"])
+                       for s in manifest.scenarios if s.user_model is not None}
+    # 6. Importance: the scenes of the agent's plan from each scenario's query state to the
+    #    goal, with their action concepts, importance and the 2021 baseline.
+    with timings.stage("importance"):
+        scenes = {sid: scenario_scenes(manifest, agent, layout,
+                                       models.ideal[layout.room.layout_id],
+                                       seeds["importance"], log)
+                  for sid, layout in layouts.items()} if manifest.importance else {}
+    start_images = {sid: render_start(manifest, layout, out / "panels" / f"{sid}_start.png")
+                    for sid, layout in layouts.items()}
+    # 7. The six conditions' explanations of each scenario, in words and panels.
+    with timings.stage("present"):
+        conditions = explain_scenarios(manifest, scenes, models, user_models, out,
+                                       seeds["present"])
+    scenarios = [scenario_entry(manifest, scenario, out, start_images, user_models, scenes,
+                                conditions) for scenario in manifest.scenarios]
+    # 8. Simulated observers: which map is the robot's, after each condition's explanation?
+    evaluation = None
+    if manifest.evaluation is not None:
+        with timings.stage("evaluation"):
+            evaluation = observe(manifest, scenarios, models, seeds["observers"])
+    # 9. results.json, in the keys of the run-folder contract, and report.html.
+    body = {"policy": {**policy, "train_layouts": len(train_layouts),
+                       "held_out_layouts": len(held_out), "timesteps": training_log["timesteps"],
+                       "checks": training_log["checks"], "path": POLICY_FILE},
+            "world_models": models.entries, "scenarios": scenarios,
+            **({"evaluation": evaluation.to_dict()} if evaluation is not None else {})}
+    header = results_header(manifest, timings)
+    write_results(out, header, body)
+    results = {**header, **body}
+    write_report(out / "report.html", f"xar: {manifest.name}",
+                 keydoor_sections(results, out)
+                 + (list(evaluation_sections(evaluation)) if evaluation is not None else []))
+    summary = (f"success rate on {policy['n_layouts']} held-out layouts: "
+               f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
+               f"greedy: {policy['greedy']['success_rate']:.1%}",)
+    return RunResult(out, results, summary)
+
+
+# -- the steps, in the order the runner calls them ---------------------------------------------
+
+@dataclass(frozen=True)
+class RoomWorldModels:
+    """Each scenario room's learned and ideal world model, by room id, and their results
+    entries (sizes, coverage, differences, files)."""
+
+    learned: dict
+    ideal: dict
+    entries: dict
+
+
+def trained_agent(manifest: Manifest, train_layouts: list[KeyDoorLayout], out: Path,
+                  seeds: Seeds, log):
+    """The agent, its experience and its training log: the finished training in ``out`` when
+    it has the same settings, else a new one (saved, its marker written last)."""
     fingerprint = training_fingerprint(manifest, train_layouts)
     reused = load_finished_training(out, fingerprint, manifest)
     if reused is not None:
-        agent, experience, training_log = reused
         log(f"reusing the finished training in {out / TRAINING_MARKER}")
-    else:
-        # A marker of another training must not outlive this one, whatever stops it.
-        (out / TRAINING_MARKER).unlink(missing_ok=True)
-        agent, experience, training_log = train(manifest, train_layouts, train_seed, check_seed)
-        agent.save(out / POLICY_FILE)
-        save_experience(experience, out / EXPERIENCE_FILE)
-        write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, **training_log})
-    timings["train"] = training_log["seconds"]
+        return reused
+    # A marker of another training must not outlive this one, whatever stops it.
+    (out / TRAINING_MARKER).unlink(missing_ok=True)
+    agent, experience, training_log = train(manifest, train_layouts, seeds["train"],
+                                            seeds["check"])
+    agent.save(out / POLICY_FILE)
+    save_experience(experience, out / EXPERIENCE_FILE)
+    write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, **training_log})
+    return agent, experience, training_log
 
-    # 3. Evaluation on layouts never trained on: the policy as the agent acts (sampling, the
-    #    paper's probabilistic policy, which every later stage uses) and its greedy version.
-    started = time.perf_counter()
-    policy_eval, greedy = (
+
+def evaluate(manifest: Manifest, agent: PPOAgent, held_out: list[KeyDoorLayout], seed: int
+             ) -> dict:
+    """The policy on layouts never trained on: as the agent acts (sampling, the paper's
+    probabilistic policy, which every later stage uses) and greedily."""
+    sampled, greedy = (
         evaluate_policy(agent, lambda: make_env(manifest, held_out), held_out,
-                        manifest.training.eval_episodes, eval_seed, deterministic=deterministic)
+                        manifest.training.eval_episodes, seed, deterministic=deterministic)
         for deterministic in (False, True))
-    timings["evaluate"] = time.perf_counter() - started
+    return {"success_rate": sampled.success_rate, "mean_return": sampled.mean_return,
+            "n_episodes": sampled.n_episodes, "n_layouts": sampled.n_layouts,
+            "greedy": {"success_rate": greedy.success_rate, "mean_return": greedy.mean_return}}
 
-    # 4. World models of each scenario room: learned and ideal, saved and compared.
-    started = time.perf_counter()
-    recorder = ExperienceRecorder(make_env(manifest, list(scenario_rooms.values())), experience)
-    world_models, learned_models, ideal_models = {}, {}, {}
-    for room_id, room in sorted(scenario_rooms.items()):
+
+def room_world_models(manifest: Manifest, agent: PPOAgent, experience, rooms: dict, out: Path,
+                      seed: int) -> RoomWorldModels:
+    """Each room's learned model (its training experience, topped up by exploration) and
+    ideal one (breadth-first search), saved and compared."""
+    recorder = ExperienceRecorder(make_env(manifest, list(rooms.values())), experience)
+    learned, ideal, entries = {}, {}, {}
+    for room_id, room in sorted(rooms.items()):
         episodes = explore(recorder, agent, room, manifest.world_model.min_transitions,
-                           manifest.world_model.max_exploration_episodes, explore_seed)
-        learned = learned_models[room_id] = build_world_model(experience.get(room_id, {}),
-                                                              state_label=state_label)
-        ideal = ideal_models[room_id] = enumerate_world_model(KeyDoorDynamics(room),
-                                                              state_label=state_label)
-        world_models[room_id] = save_world_models(learned, ideal, out, room_id)
-        world_models[room_id]["learned"]["exploration_episodes"] = episodes
-    timings["world_models"] = time.perf_counter() - started
+                           manifest.world_model.max_exploration_episodes, seed)
+        learned[room_id] = build_world_model(experience.get(room_id, {}), state_label=state_label)
+        ideal[room_id] = enumerate_world_model(KeyDoorDynamics(room), state_label=state_label)
+        entries[room_id] = save_world_models(learned[room_id], ideal[room_id], out, room_id)
+        entries[room_id]["learned"]["exploration_episodes"] = episodes
+    return RoomWorldModels(learned, ideal, entries)
 
-    # 5. The user's world model, for scenarios with queries: Graph2Vec + CAV, and AND-search.
-    started = time.perf_counter()
-    user_models = {s.id: user_model_result(manifest, s, learned_models, user_model_seed)
-                   for s in manifest.scenarios if s.user_model is not None}
-    timings["user_model"] = time.perf_counter() - started
 
-    # 6. Importance: the scenes of the agent's plan from each scenario's query state to the
-    #    goal, with their action concepts, importance and the 2021 baseline.
-    started = time.perf_counter()
-    scenes = {sid: scenario_scenes(manifest, agent, layout,
-                                   ideal_models[layout.room.layout_id], importance_seed, log)
-              for sid, layout in scenario_layouts.items()} if manifest.importance else {}
-    timings["importance"] = time.perf_counter() - started
-
-    # The start of every scenario, rendered headless: what the room looks like.
-    start_images = {sid: render_start(manifest, layout, out / "panels" / f"{sid}_start.png")
-                    for sid, layout in scenario_layouts.items()}
-
-    # 7. The six conditions' explanations of each scenario, in words and panels.
-    started = time.perf_counter()
+def explain_scenarios(manifest: Manifest, scenes: dict, models: RoomWorldModels,
+                      user_models: dict, out: Path, seed: int) -> dict:
+    """Per scenario with scenes, each condition's choice, sentence, panels and crossed cells."""
     conditions = {}
-    present_seeds = {s.id: int(child.generate_state(1)[0]) for s, child in zip(
-        manifest.scenarios, np.random.SeedSequence(present_seed).spawn(len(manifest.scenarios)))}
-    for scenario in manifest.scenarios:
+    for i, scenario in enumerate(manifest.scenarios):
         if not scenes.get(scenario.id):
             continue
-        room = scenario_layouts[scenario.id].room
-        user_room = (KeyDoorLayout.from_dict(user_models[scenario.id]["estimated"])
-                     if scenario.id in user_models else None)
+        room = manifest.layout(scenario).room
+        user = user_models.get(scenario.id)
+        user_room = KeyDoorLayout.from_dict(user["estimated"]) if user else None
         explanations = explain_scenario(
-            scenes[scenario.id], room, model_view(learned_models[room.layout_id], room),
-            model_view(ideal_models[room.layout_id], room),
+            scenes[scenario.id], room, model_view(models.learned[room.layout_id], room),
+            model_view(models.ideal[room.layout_id], room),
             None if user_room is None else model_view(
                 enumerate_world_model(KeyDoorDynamics(user_room)), user_room),
-            scenario.locations, out / "panels" / scenario.id, present_seeds[scenario.id])
+            scenario.locations, out / "panels" / scenario.id, derive(seed, i))
         conditions[scenario.id] = {
             name: {**choice.to_dict(), "text": explanation.text,
                    "panels": [str(p.relative_to(out)) for p in explanation.panel_paths],
                    "crossed": [list(cell) for cell in explanation.crossed]}
             for name, (explanation, choice) in explanations.items()}
-    timings["present"] = time.perf_counter() - started
-
-    scenario_results = [
-        {"id": sid, "layout_id": layout.room.layout_id, "layout": layout.to_dict(),
-         "query": list(query_texts[sid]), "target": "the goal",
-         "locations": {k: list(v) for k, v in locations[sid].items()},
-         "start_image": str(start_images[sid].relative_to(out)),
-         **({"user_model": user_models[sid]} if sid in user_models else {}),
-         **({"scenes": [scene.to_dict() for scene in scenes[sid]]} if sid in scenes else {}),
-         **({"conditions": conditions[sid]} if sid in conditions else {})}
-        for sid, layout in scenario_layouts.items()]
-
-    # 8. Simulated observers: which map is the robot's, after each condition's explanation?
-    evaluation = None
-    if manifest.evaluation is not None:
-        started = time.perf_counter()
-        studies = [study_scenario(entry, model_view(learned_models[entry["layout_id"]],
-                                                    scenario_layouts[entry["id"]].room))
-                   for entry in scenario_results]
-        evaluation = evaluate_explanations([s for s in studies if s is not None],
-                                           manifest.evaluation, observer_seed)
-        timings["evaluation"] = time.perf_counter() - started
-
-    # 9. results.json, in the keys of the run-folder contract, and report.html.
-    results = {
-        "xar_version": __version__,
-        "seed": manifest.seed,
-        "manifest": manifest.to_dict(),
-        "versions": versions(),
-        "timings": timings,
-        "policy": {
-            "success_rate": policy_eval.success_rate,
-            "mean_return": policy_eval.mean_return,
-            "n_episodes": policy_eval.n_episodes,
-            "n_layouts": policy_eval.n_layouts,
-            "greedy": {"success_rate": greedy.success_rate, "mean_return": greedy.mean_return},
-            "train_layouts": len(train_layouts),
-            "held_out_layouts": len(held_out),
-            "timesteps": training_log["timesteps"],
-            "checks": training_log["checks"],
-            "path": POLICY_FILE,
-        },
-        "world_models": world_models,
-        "scenarios": scenario_results,
-        **({"evaluation": evaluation.to_dict()} if evaluation is not None else {}),
-    }
-    write_json(out / "results.json", results)
-    sections = keydoor_sections(results, out)
-    if evaluation is not None:
-        sections += list(evaluation_sections(evaluation))
-    write_report(out / "report.html", f"xar: {manifest.name}", sections)
-    summary = (f"success rate on {policy_eval.n_layouts} held-out layouts: "
-               f"{policy_eval.success_rate:.1%} (mean return {policy_eval.mean_return:.3f}); "
-               f"greedy: {greedy.success_rate:.1%}",)
-    return RunResult(out, results, summary)
+    return conditions
 
 
-# -- the steps, in the order the runner calls them ---------------------------------------------
+def scenario_entry(manifest: Manifest, scenario, out: Path, start_images: dict,
+                   user_models: dict, scenes: dict, conditions: dict) -> dict:
+    """One scenario's ``results.json`` entry (the run-folder contract's keys)."""
+    sid, layout = scenario.id, manifest.layout(scenario)
+    return {"id": sid, "layout_id": layout.room.layout_id, "layout": layout.to_dict(),
+            "query": list(scenario.user_model.queries if scenario.user_model else ()),
+            "target": "the goal",
+            "locations": {k: list(v) for k, v in scenario.locations.items()},
+            "start_image": str(start_images[sid].relative_to(out)),
+            **({"user_model": user_models[sid]} if sid in user_models else {}),
+            **({"scenes": [scene.to_dict() for scene in scenes[sid]]} if sid in scenes else {}),
+            **({"conditions": conditions[sid]} if sid in conditions else {})}
+
+
+def observe(manifest: Manifest, scenarios: list[dict], models: RoomWorldModels, seed: int):
+    """The simulated observers' answers to question 1 after each condition's explanation."""
+    rooms = {s.id: manifest.layout(s).room for s in manifest.scenarios}
+    studies = [study_scenario(entry, model_view(models.learned[entry["layout_id"]],
+                                                rooms[entry["id"]]))
+               for entry in scenarios]
+    return evaluate_explanations([s for s in studies if s is not None], manifest.evaluation,
+                                 seed)
+
 
 def split_layouts(manifest: Manifest, forced_train: dict[str, KeyDoorLayout], seed: int
                   ) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
@@ -387,7 +411,7 @@ def model_view(graph, room: KeyDoorLayout) -> ModelView:
 def scenario_rewards(env: KeyDoorEnv) -> RewardModel:
     """The key/door reward on world-model edges: 1 - 0.9 t / max_steps on reaching the goal."""
     return RewardModel(edge_reward=lambda data: float(data["terminated"]),
-                       time_weight=lambda t: 1.0 - 0.9 * t / env.max_steps,
+                       time_weight=lambda t: goal_reward(t, env.max_steps),
                        horizon=env.max_steps)
 
 
