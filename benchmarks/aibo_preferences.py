@@ -24,7 +24,10 @@ import numpy as np
 
 from xar_pipeline.envs.aibo import BEHAVIOURS, Preferences, running
 from xar_pipeline.run import load_manifest
-from xar_pipeline.studies.petrobot.run import favourite_sequence, user_sessions
+from xar_pipeline.studies.petrobot.preferences import (
+    favourite_sequence,
+    user_sessions,
+)
 
 MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "aibo_preferences.yaml"
 
@@ -41,9 +44,9 @@ def measure(manifest, seeds: int) -> None:
     for seed in range(seeds):
         learning, exploiting, every = [], [], True
         for i, user in enumerate(manifest.users):
-            learnt, sessions = user_sessions(manifest, Preferences(user), 2 * (seed * 97 + i),
+            trained, sessions = user_sessions(manifest, Preferences(user), 2 * (seed * 97 + i),
                                              2 * (seed * 97 + i) + 1)
-            visited, loop_to, decided = favourite_sequence(learnt.agent)
+            visited, loop_to, decided = favourite_sequence(trained.agent)
             ok = decided and loop_to == 1 and (
                 [BEHAVIOURS[running(s)] for s in visited[1:]] == list(user.favourite))
             recovered[user.name] += ok

@@ -1,9 +1,9 @@
 """How often Q-learning with the paper's parameters learns the paper's survival policy (play
 from 9 to 4, charge from 3 to 1, play at 0), over many seeds, and how fast it trains.
 
-Each seed trains the runner's own way (``train_survival``: Boltzmann T = 200, alpha 0.1 then
-0.01 from episode 1000, gamma 0.9, 2000 episodes from P9) on the dynamics of
-``experiments/aibo_survival.yaml``. Printed: the share of seeds whose greedy table is the
+Each seed trains the runner's own way (``studies.petrobot.survival.train``: Boltzmann
+T = 200, alpha 0.1 then 0.01 from episode 1000, gamma 0.9, 2000 episodes from P9) on the
+dynamics of ``experiments/aibo_survival.yaml``. Printed: the share of seeds whose greedy table is the
 paper's (95% Wilson interval), how often each battery level's choice differs, the mean and
 smallest learnt margin Q(play) - Q(charge) at the two levels nearest a switch (4 and 3)
 beside the optimal one (value iteration on the ideal world model), and steps per second.
@@ -23,7 +23,7 @@ import numpy as np
 
 from xar_pipeline.envs.aibo import FULL, PLAYING, SURVIVAL_ACTIONS
 from xar_pipeline.run import load_manifest
-from xar_pipeline.studies.petrobot.run import PAPER_SURVIVAL_TABLE, train_survival
+from xar_pipeline.studies.petrobot.survival import PAPER_SURVIVAL_TABLE, train
 
 MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "aibo_survival.yaml"
 
@@ -59,10 +59,10 @@ def main() -> None:
     matches, wrong, margins, steps, seconds = 0, Counter(), {4: [], 3: []}, 0, 0.0
     for seed in range(args.seeds):
         started = time.perf_counter()
-        learnt, training = train_survival(manifest, 2 * seed, 2 * seed + 1)
+        trained, training = train(manifest, 2 * seed, 2 * seed + 1)
         seconds += time.perf_counter() - started
         steps += training["steps"]
-        q = learnt.agent.q
+        q = trained.agent.q
         table = {b: SURVIVAL_ACTIONS[int(np.argmax(q[r]))] for b, r in zip(levels, rows)}
         matches += table == PAPER_SURVIVAL_TABLE
         wrong.update(b for b in levels if table[b] != PAPER_SURVIVAL_TABLE[b])

@@ -21,7 +21,10 @@ from xar_pipeline.envs.aibo import (
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.run import load_manifest
 from xar_pipeline.run import run_experiment
-from xar_pipeline.studies.petrobot.run import favourite_sequence, user_sessions
+from xar_pipeline.studies.petrobot.preferences import (
+    favourite_sequence,
+    user_sessions,
+)
 from xar_pipeline.world_model import load_world_model
 
 from tests.cli import xar
@@ -43,8 +46,9 @@ def paper_action(state) -> int:
 
 
 def discounted_return(state, action_of, gamma=0.9, horizon=132) -> float:
-    """sum_t gamma^(t-1) r_t over ``horizon`` steps (gamma^132 < 1e-6, the runner's horizon)
-    of the policy ``action_of``, by backward induction on the paper's survival dynamics."""
+    """sum_t gamma^(t-1) r_t over ``horizon`` steps (gamma^132 < 1e-6: the importance's
+    horizon, ``importance.removal.discount_horizon(0.9)``) of the policy ``action_of``, by
+    backward induction on the paper's survival dynamics."""
     mdp = Survival()
     v = {s: 0.0 for s in mdp.states()}
     for _ in range(horizon):
@@ -182,8 +186,8 @@ def test_recovery_over_many_seeds():
     for user in manifest.users:
         hits = 0
         for seed in range(40):
-            learnt, _ = user_sessions(manifest, Preferences(user), 2 * seed, 2 * seed + 1)
-            visited, loop_to, decided = favourite_sequence(learnt.agent)
+            trained, _ = user_sessions(manifest, Preferences(user), 2 * seed, 2 * seed + 1)
+            visited, loop_to, decided = favourite_sequence(trained.agent)
             hits += decided and loop_to == 1 and [
                 BEHAVIOURS[running(s)] for s in visited[1:]] == list(user.favourite)
         assert hits >= 30, (user.name, hits)

@@ -8,7 +8,9 @@ same block's cost when the agent re-plans optimally around it
 
 :mod:`~xar_pipeline.importance.success` is the other information an explanation can rest on:
 the probability of success of each state–action pair, memory-, learning- and
-introspection-based (Cruz et al.; seed 000's grid world).
+introspection-based (Cruz et al.; seed 000's grid world), and
+:mod:`~xar_pipeline.importance.removal` the importance of one action in one state of a small
+indexed MDP, the return lost when it is removed there (the pet robot's, seed 002).
 """
 
 from __future__ import annotations

@@ -40,10 +40,10 @@ STUDIES: dict[str, Study] = {
                        "xar_pipeline.studies.gridworld.run:run_gridworld"),
     "aibo_survival": Study("xar_pipeline.studies.petrobot.manifest:SurvivalManifest",
                            "xar_pipeline.studies.petrobot.manifest:check_survival",
-                           "xar_pipeline.studies.petrobot.run:run_survival"),
+                           "xar_pipeline.studies.petrobot.survival:run_survival"),
     "aibo_preferences": Study("xar_pipeline.studies.petrobot.manifest:PreferenceManifest",
                               "xar_pipeline.studies.petrobot.manifest:check_preferences",
-                              "xar_pipeline.studies.petrobot.run:run_preferences"),
+                              "xar_pipeline.studies.petrobot.preferences:run_preferences"),
 }
 
 

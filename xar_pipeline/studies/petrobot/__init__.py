@@ -1,1 +1,1 @@
-"""The pet-robot studies of Castro-González et al.: manifest.py (battery survival and user preferences), run.py (both runners, with their report sections)."""
+"""The pet-robot studies of Castro-González et al.: manifest.py (battery survival and user preferences), survival.py and preferences.py (the two runners), explain.py (the stages both share: world models, probability of success, importance, why and why not), report.py (the figures and report sections)."""
