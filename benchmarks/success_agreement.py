@@ -3,7 +3,9 @@
 NCA 2021's comparison (Pearson r and mean squared error against memory-based), for the
 deterministic and stochastic tasks of a grid-world manifest, over several root seeds; and each
 method against the exact probability of success of the final policy. Pairs: those the agent
-tried at least once. No figures are drawn: only the runner's training and tables.
+tried at least once. No figures are drawn: only the study's training and estimates
+(``train`` and ``success``, the grid-world study's public stages: with its seeds, so each
+seed's row is what ``xar run`` reports for it).
 
 Run: ``.venv/bin/python benchmarks/success_agreement.py [experiments/cruz_gridworld.yaml]
 [--seeds 10]`` (a few seconds per seed).
@@ -16,9 +18,8 @@ import dataclasses
 
 import numpy as np
 
-from xar_pipeline.importance.success import compare
 from xar_pipeline.run import load_manifest
-from xar_pipeline.studies.gridworld.run import METHODS, success_tables, task_seeds, train
+from xar_pipeline.studies.gridworld.run import success, train
 
 
 def main() -> None:
@@ -31,13 +32,10 @@ def main() -> None:
     for seed in range(args.seeds):
         manifest = dataclasses.replace(base, seed=seed)
         for task in manifest.tasks:
-            agent_seed, env_seed, _ = task_seeds(seed, task)  # the runner's, for this task
-            trained = train(manifest, manifest.env.world(task), agent_seed, env_seed)
-            tables = success_tables(manifest, trained)
-            tried = trained.memory.taken > 0
-            for reference, methods in (("memory", METHODS[1:]), ("exact", METHODS)):
-                for method in methods:
-                    result = compare(tables[reference], tables[method], tried)
+            found = success(manifest, train(manifest, task))
+            for reference, compared in (("memory", found.comparison),
+                                        ("exact", found.against_exact)):
+                for method, result in compared.items():
                     rows.setdefault((task, reference, method), []).append(
                         (np.nan if result["pearson"] is None else result["pearson"],
                          result["mse"]))

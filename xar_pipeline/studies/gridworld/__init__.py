@@ -1,1 +1,2 @@
-"""The grid-world study of Cruz et al.: manifest.py (its sections and checks), run.py (the runner, with its report sections)."""
+"""The grid-world study of Cruz et al.: manifest.py (its sections and checks), run.py (the
+runner, one function per stage), report.py (its figures and report sections)."""

@@ -61,7 +61,7 @@ class SuccessConfig:
 @dataclass(frozen=True)
 class ExplainConfig:
     state: tuple[int, int]
-    # the "why not?" action; by default the alternative most likely to succeed (memory-based)
+    # the "why not?" action; by default the runner-up by Q among the actions tried there
     why_not: str | None = field(default=None, metadata={"choices": GRID_ACTIONS})
 
 
