@@ -14,11 +14,11 @@ import argparse
 import json
 from pathlib import Path
 
-from xar_pipeline.envs.keydoor import KeyDoorLayout
 from xar_pipeline.evaluation import EvaluationConfig, evaluate_explanations
 from xar_pipeline.evaluation.analyze import text_table
 from xar_pipeline.evaluation.keydoor import study_scenario
 from xar_pipeline.evaluation.tables import table_1_rows, table_4_rows
+from xar_pipeline.studies.keydoor.results import ScenarioResult
 from xar_pipeline.studies.keydoor.run import model_view
 from xar_pipeline.world_model import load_world_model
 
@@ -32,13 +32,12 @@ def main() -> None:
     args = parser.parse_args()
     results = json.loads((args.run / "results.json").read_text())
     scenarios = []
-    for entry in results["scenarios"]:
-        if not entry.get("conditions") or len(scenarios) == 6:  # the paper's six scenarios
+    for entry in map(ScenarioResult.from_dict, results["scenarios"]):
+        if not entry.conditions or len(scenarios) == 6:  # the paper's six scenarios
             continue
-        room = KeyDoorLayout(**{k: entry["layout"][k] for k in ("size", "keys", "door")})
-        learned = load_world_model(args.run / results["world_models"][entry["layout_id"]]
+        learned = load_world_model(args.run / results["world_models"][entry.room.layout_id]
                                    ["learned"]["path"])
-        scenario = study_scenario(entry, model_view(learned, room))
+        scenario = study_scenario(entry, model_view(learned, entry.room))
         if scenario is not None:
             scenarios.append(scenario)
     config = EvaluationConfig(n_observers=args.observers,

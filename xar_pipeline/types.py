@@ -90,6 +90,17 @@ class Scene:
                 "important": self.important, "baseline_importance": self.baseline_importance,
                 "monte_carlo": self.monte_carlo}
 
+    @classmethod
+    def from_dict(cls, entry: dict) -> "Scene":
+        """The scene :meth:`to_dict` wrote (as ``results.json`` holds it). Its transition's
+        reward and end are not written: read back, they are 0 and False."""
+        return cls(entry["step"], Transition(tuple(entry["state"]), entry["action"],
+                                             tuple(entry["next_state"]), 0.0, False),
+                   entry["concept"], entry["importance"], entry["important"],
+                   entry["baseline_importance"], entry["importance_policy"],
+                   entry["importance_replan"], entry["measure"], entry["best_reward"],
+                   entry["monte_carlo"])
+
 
 @dataclass(frozen=True)
 class Explanation:

@@ -1,5 +1,7 @@
 """Key/door explanations as observers see them: the four maps, panels as facts, held keys."""
 
+import dataclasses
+
 from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout, KeyDoorView
 from xar_pipeline.evaluation import ExactObserver, Fact
 from xar_pipeline.evaluation.keydoor import (
@@ -11,7 +13,13 @@ from xar_pipeline.evaluation.keydoor import (
 )
 from xar_pipeline.importance.concepts import ActionConcept
 from xar_pipeline.present import scene_marks
-from xar_pipeline.present.conditions import ModelView
+from xar_pipeline.present.conditions import Choice, ModelView
+from xar_pipeline.studies.keydoor.results import (
+    ConditionResult,
+    MapEstimate,
+    ScenarioResult,
+    UserModelResult,
+)
 from xar_pipeline.types import Scene, Transition
 from xar_pipeline.world_model import enumerate_world_model
 
@@ -83,14 +91,19 @@ def test_a_results_json_scenario_becomes_a_study_scenario():
     concept, edges = scene_marks(scene, learned)
     assert concept == TOWARD_KEY and TURN in edges
     user = KeyDoorLayout(7, ((1, 3),), (3, 2))  # the key moved, one of family "key"
-    entry = {"id": "s3", "layout": ROOM.to_dict(), "scenes": [scene.to_dict()],
-             "user_model": {"family": "key", "true": user.to_dict(), "estimated": room.to_dict()},
-             "conditions": {"imp": {"scenes": [1], "crossed": []},
-                            "compwm": {"scenes": [], "crossed": []}}}
+    estimate = MapEstimate(room, False)
+    entry = ScenarioResult(
+        "s3", ROOM, (), {}, "start.png",
+        UserModelResult(user, "posterior", "key", 10, (), {
+            "cav": estimate, "posterior": estimate, "and_search": estimate}),
+        (scene,), {"imp": ConditionResult(Choice("imp", (1,)), "", (), ()),
+                   "compwm": ConditionResult(Choice("compwm", ()), "", (), ())})
+    # the typed result survives results.json: the observers read either alike
+    assert ScenarioResult.from_dict(entry.to_dict()) == entry
     scenario = study_scenario(entry, learned)
     assert scenario.true_map == room.layout_id and list(scenario.maps)[0] == room.layout_id
     assert len(scenario.maps) == 4 and list(scenario.maps)[1] == user.layout_id
     observer = ExactObserver(scenario.maps, seed=0)
     assert observer.consistent(scenario.explanations["imp"]) == (room.layout_id,)
     assert observer.expected_accuracy(scenario.explanations["compwm"], room.layout_id) == 0.25
-    assert study_scenario({**entry, "conditions": {}}, learned) is None
+    assert study_scenario(dataclasses.replace(entry, conditions={}), learned) is None

@@ -5,9 +5,16 @@ import pytest
 from PIL import Image
 
 from xar_pipeline.present import explain_scenario
-from xar_pipeline.studies.keydoor.report import scenario_sections
+from xar_pipeline.envs.keydoor import KeyDoorLayout
 from xar_pipeline.present.report import render
 from xar_pipeline.present.verbal import NO_PLAN, NOTHING_TO_SHOW
+from xar_pipeline.studies.keydoor.report import scenario_sections
+from xar_pipeline.studies.keydoor.results import (
+    ConditionResult,
+    MapEstimate,
+    ScenarioResult,
+    UserModelResult,
+)
 
 from tests.present.scenes import model_view
 from tests.present.test_conditions import AGENT_ROOM, SCENES, USER_ROOM
@@ -67,12 +74,12 @@ def test_without_a_plan_every_condition_says_it_has_none(tmp_path):
 def test_the_report_shows_the_sentence_of_a_condition_without_panels(tmp_path):
     Image.new("RGB", (4, 4), "white").save(tmp_path / "start.png")
     explanations = said(tmp_path, SCENES, model_view(AGENT_ROOM))
-    conditions = {c: {**choice.to_dict(), "text": text,
-                      "panels": [str(p.relative_to(tmp_path)) for p in panels], "crossed": []}
+    conditions = {c: ConditionResult(choice, text,
+                                     tuple(str(p.relative_to(tmp_path)) for p in panels), ())
                   for c, (text, _, panels, choice) in explanations.items()}
-    assert conditions["compwm"]["panels"] == [] and conditions["imp"]["panels"]
-    page = render("t", scenario_sections({"id": "s", "start_image": "start.png", "query": [],
-                                          "conditions": conditions}, tmp_path))
+    assert conditions["compwm"].panels == () and conditions["imp"].panels
+    page = render("t", scenario_sections(ScenarioResult("s", AGENT_ROOM, (), {}, "start.png",
+                                                        conditions=conditions), tmp_path))
     compwm = page.split("compwm: first scene that differs")[1].split("<h3>")[0]
     assert SAME_MAP.replace("'", "&#x27;") in compwm
     assert '<div class="strip">' not in compwm
@@ -81,13 +88,12 @@ def test_the_report_shows_the_sentence_of_a_condition_without_panels(tmp_path):
 
 def test_the_user_model_table_names_the_estimate_used(tmp_path):
     Image.new("RGB", (4, 4), "white").save(tmp_path / "start.png")
-    a, b = {"keys": [[1, 1]], "door": [2, 2]}, {"keys": [[1, 3]], "door": [2, 2]}
-    user = {"estimated": b, "true": b, "correct": True, "method": "posterior",
-            "cav": {"estimated": a, "correct": False},
-            "posterior": {"estimated": b, "correct": True},
-            "and_search": {"estimated": None, "correct": False}}
-    page = render("t", scenario_sections({"id": "s", "start_image": "start.png", "query": [],
-                                          "user_model": user}, tmp_path))
+    a, b = KeyDoorLayout(5, ((1, 1),), (2, 2)), KeyDoorLayout(5, ((1, 3),), (2, 2))
+    user = UserModelResult(b, "posterior", "key", 3, (), {
+        "cav": MapEstimate(a, False), "posterior": MapEstimate(b, True),
+        "and_search": MapEstimate(None, False)})
+    page = render("t", scenario_sections(ScenarioResult("s", AGENT_ROOM, (), {}, "start.png",
+                                                        user_model=user), tmp_path))
     rows = [r.split("</tr>")[0] for r in page.split("<tr>")[2:]]
     assert len(rows) == 4
     assert "true" in rows[0]

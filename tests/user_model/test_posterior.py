@@ -188,7 +188,8 @@ def test_the_runner_writes_every_method_beside_the_contracts_keys():
     (scenario,) = manifest.scenarios
     room = manifest.layout(scenario).room
     result = user_model_result(manifest, scenario,
-                               {room.layout_id: enumerate_world_model(KeyDoorDynamics(room))}, 0)
+                               {room.layout_id: enumerate_world_model(KeyDoorDynamics(room))},
+                               0).to_dict()
     assert set(result) == {"estimated", "true", "correct", "method", "family", "n_candidates",
                            "queries", "cav", "posterior", "and_search"}
     assert result["method"] == "cav"

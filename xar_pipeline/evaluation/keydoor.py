@@ -28,7 +28,7 @@ pictures.
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 import networkx as nx
 
@@ -37,9 +37,12 @@ from xar_pipeline.evaluation.observers import Fact, StudyScenario
 from xar_pipeline.importance.concepts import ActionConcept
 from xar_pipeline.present import scene_marks
 from xar_pipeline.present.conditions import Edge, ModelView
-from xar_pipeline.types import Scene, State, Transition, WorldModel
+from xar_pipeline.types import State, WorldModel
 from xar_pipeline.user_model.candidates import candidate_layouts
 from xar_pipeline.world_model import enumerate_world_model
+
+if TYPE_CHECKING:  # the study's typed results; this module needs only their attributes
+    from xar_pipeline.studies.keydoor.results import ScenarioResult
 
 def observed_state(state: State) -> State:
     """``(x, y, direction, holding a key 0/1, door open 0/1)``: a state as a picture shows it."""
@@ -116,42 +119,25 @@ def crossed_edges(user_room: KeyDoorLayout, crossed: Iterable[tuple[int, int]]) 
             .edges(keys=True) if a in ("pickup", "open") and s != t and ahead_of(s) in cells}
 
 
-def scene_from_dict(entry: Mapping[str, Any]) -> Scene:
-    """A scene of ``results.json`` back as a :class:`Scene` (its transition's reward and end
-    are not written; the panels do not need them). A results.json from before the two
-    measures has only ``importance``, which was then the policy measure's."""
-    return Scene(entry["step"], Transition(tuple(entry["state"]), entry["action"],
-                                           tuple(entry["next_state"]), 0.0, False),
-                 entry["concept"], entry["importance"], entry["important"],
-                 entry["baseline_importance"],
-                 importance_policy=entry.get("importance_policy", entry["importance"]),
-                 importance_replan=entry.get("importance_replan"),
-                 measure=entry.get("measure", "policy"), best_reward=entry.get("best_reward"),
-                 monte_carlo=entry.get("monte_carlo"))
-
-
-def study_scenario(scenario: Mapping[str, Any], learned: ModelView, n_maps: int = 4
+def study_scenario(scenario: ScenarioResult, learned: ModelView, n_maps: int = 4
                    ) -> StudyScenario | None:
-    """One scenario of ``results.json`` as question 1 asks it, or None without a user model
+    """One scenario of the key/door study as question 1 asks it, or None without a user model
     or conditions.
 
     The maps are :func:`candidate_maps` of the scenario's room, with the user's map and the
     estimate first after it; each condition's explanation is :func:`panel_facts` of its
-    chosen scenes (marked by :func:`~xar_pipeline.present.scene_marks` in ``learned``, the robot's learned model of
-    the room) and the cells its first panel crosses.
+    chosen scenes (marked by :func:`~xar_pipeline.present.scene_marks` in ``learned``, the
+    robot's learned model of the room) and the cells its first panel crosses.
     """
-    user, conditions = scenario.get("user_model"), scenario.get("conditions")
+    user, conditions = scenario.user_model, scenario.conditions
     if not user or not conditions:
         return None
-    room = KeyDoorLayout.from_dict(scenario["layout"])
-    scenes = {s["step"]: scene_from_dict(s) for s in scenario["scenes"]}
+    scenes = {s.step: s for s in scenario.scenes}
     explanations, concepts = {}, []
-    user_room = KeyDoorLayout.from_dict(user["estimated"])
-    for condition, choice in conditions.items():
-        panels = [scene_marks(scenes[step], learned) for step in choice["scenes"]]
+    user_room = user.estimate.room
+    for name, condition in conditions.items():
+        panels = [scene_marks(scenes[step], learned) for step in condition.choice.steps]
         concepts += [concept for concept, _ in panels if concept is not None]
-        explanations[condition] = panel_facts(panels, crossed_edges(user_room, choice["crossed"]))
-    maps = candidate_maps(room, user["family"],
-                          [KeyDoorLayout.from_dict(user["true"]), user_room],
-                          concepts, n_maps)
-    return StudyScenario(scenario["id"], maps, room.room.layout_id, explanations)
+        explanations[name] = panel_facts(panels, crossed_edges(user_room, condition.crossed))
+    maps = candidate_maps(scenario.layout, user.family, [user.true, user_room], concepts, n_maps)
+    return StudyScenario(scenario.id, maps, scenario.room.layout_id, explanations)

@@ -92,6 +92,14 @@ class Choice:
                 "missing": [_edge_dict(e) for e in self.missing],
                 "unexpected": [_edge_dict(e) for e in self.unexpected]}
 
+    @classmethod
+    def from_dict(cls, condition: str, data: dict) -> "Choice":
+        """The choice :meth:`to_dict` wrote for ``condition``."""
+        return cls(condition, tuple(data["scenes"]),
+                   tuple(_edge_from_dict(e) for e in data["missing"]),
+                   tuple(_edge_from_dict(e) for e in data["unexpected"]), data["fallback"],
+                   data["reason"], data["model"])
+
 
 def concept_of(scene: Scene) -> ActionConcept:
     return ActionConcept(tuple((c["feature"], c["before"], c["after"])
@@ -151,3 +159,7 @@ def choose_scenes(scenes: Sequence[Scene], learned: ModelView, ideal: ModelView,
 def _edge_dict(edge: Edge) -> dict:
     state, action, next_state = edge
     return {"state": list(state), "action": action, "next_state": list(next_state)}
+
+
+def _edge_from_dict(data: dict) -> Edge:
+    return tuple(data["state"]), data["action"], tuple(data["next_state"])

@@ -1,11 +1,15 @@
-"""The sections of ``report.html`` for a key/door run, built from its ``results.json`` data."""
+"""The sections of ``report.html`` for a key/door run, built from its typed results."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Mapping, Sequence
 
+from xar_pipeline.envs.keydoor import KeyDoorLayout
 from xar_pipeline.present.conditions import CONDITIONS
 from xar_pipeline.present.report import Section, cards, figure, paragraph, strip, table
+from xar_pipeline.studies.keydoor.results import ScenarioResult
+from xar_pipeline.types import Scene
 
 CONDITION_TITLES = {
     "wmimp": "wmimp: important scene that differs from the user's (estimated) map",
@@ -22,85 +26,93 @@ USER_MODEL_METHODS = (("cav", "Graph2Vec + CAV (the paper's)"),
                       ("and_search", "AND-search baseline"))
 
 
-def keydoor_sections(results: dict, out: Path) -> list[Section]:
+def keydoor_sections(policy: Mapping, timings: Mapping[str, float],
+                     scenarios: Sequence[ScenarioResult], out: Path) -> list[Section]:
     """Overview, then per scenario: the room, the user model, the scenes, the six conditions."""
-    policy = results["policy"]
     sections = [Section("Overview", [
         paragraph(f"Policy on {policy['n_layouts']} held-out rooms ({policy['n_episodes']} "
                   f"episodes): success {policy['success_rate']:.1%} sampling its actions, "
                   f"{policy['greedy']['success_rate']:.1%} greedy; mean return "
                   f"{policy['mean_return']:.3f}."),
-        table(["stage", "seconds"], [(k, float(v)) for k, v in results["timings"].items()], 2),
+        table(["stage", "seconds"], [(k, float(v)) for k, v in timings.items()], 2),
         paragraph("Panels show only what a scene is about; tinted cells are where that change "
                   "is possible in the robot's learned world model; a red cross marks a key or "
                   "door that the user's map has and the robot's model of the room does not.",
                   "note"),
     ])]
-    for scenario in results["scenarios"]:
+    for scenario in scenarios:
         sections.extend(scenario_sections(scenario, out))
     return sections
 
 
-#: the importance measures of results.json's scenes, as the scene table heads them
+#: the importance measures of the scenes, as the scene table heads them
 MEASURES = {"policy": "own policy (Eq. C.3)", "replan": "re-planned"}
 
 
-def scene_table(scenes: list[dict]) -> list[str]:
+def scene_table(scenes: Sequence[Scene]) -> list[str]:
     """The plan's scenes with both importance measures, and a note on which one marks a
     scene important (and against what)."""
-    def number(value):
-        return None if value is None else float(value)
-
-    measure = scenes[0].get("measure", "policy")
+    measure, best = scenes[0].measure, scenes[0].best_reward
     headers = ["step", "action", "concept"] + [
         f"importance: {label}" + (" *" if name == measure else "")
         for name, label in MEASURES.items()] + ["Monte Carlo 95% (own policy)",
                                                 "2021 baseline", "important"]
-    rows = [(s["step"], s["action"], s["concept"]["name"],
-             number(s.get("importance_policy", s["importance"])),
-             number(s.get("importance_replan")),
-             "" if not s["monte_carlo"] else
-             f"{s['monte_carlo']['low']:.3f} .. {s['monte_carlo']['high']:.3f}",
-             float(s["baseline_importance"]), "yes" if s["important"] else "")
+    rows = [(s.step, s.transition.action, s.concept["name"], float(s.importance_policy),
+             float(s.importance_replan),
+             "" if not s.monte_carlo else
+             f"{s.monte_carlo['low']:.3f} .. {s.monte_carlo['high']:.3f}",
+             float(s.baseline_importance), "yes" if s.important else "")
             for s in scenes]
-    best = scenes[0].get("best_reward")
     note = ("* marks the measure that decides “important”: blocking the scene's concept costs "
             "more than the threshold's share of the best reward reachable from the query state"
-            + ("" if best is None else f" ({float(best):.3f})") + ". "
+            f" ({float(best):.3f}). "
             "Own policy: what the agent's policy loses with the concept blocked; re-planned: "
             "what an optimal plan around the block loses.")
     return [table(headers, rows), paragraph(note, "note")]
 
 
-def scenario_sections(scenario: dict, out: Path) -> list[Section]:
-    blocks = [figure(out / scenario["start_image"], "the room at the query state", 224)]
-    if scenario["query"]:
-        blocks.append(paragraph("User's query: " + " / ".join(f"“{q}”" for q in scenario["query"])))
-    user = scenario.get("user_model")
-    if user:
-        def room(layout):
-            return "none" if layout is None else f"keys {layout['keys']}, door {layout['door']}"
-        estimates = [(label + (" (the one used)" if key == user.get("method") else ""),
-                      room(user[key]["estimated"]), "yes" if user[key]["correct"] else "no")
-                     for key, label in USER_MODEL_METHODS if key in user]
-        blocks.append(table(["", "map the user holds", "correct"],
-                            [("true", room(user["true"]), "")] + estimates))
-    scenes = scenario.get("scenes", [])
-    if scenes:
-        blocks.extend(scene_table(scenes))
+def user_model_table(scenario: ScenarioResult) -> str:
+    """The user's true map and each method's estimate, the one the study uses marked."""
+    user = scenario.user_model
+
+    def room(layout: KeyDoorLayout | None) -> str:
+        return "none" if layout is None else (f"keys {[list(k) for k in layout.keys]}, "
+                                              f"door {list(layout.door)}")
+
+    estimates = [(label + (" (the one used)" if key == user.method else ""),
+                  room(user.by_method[key].room), "yes" if user.by_method[key].correct else "no")
+                 for key, label in USER_MODEL_METHODS]
+    return table(["", "map the user holds", "correct"], [("true", room(user.true), "")] + estimates)
+
+
+def condition_cards(scenario: ScenarioResult, out: Path) -> str | None:
+    """Each condition's sentence and panels, three to a row; ``all`` on a row of its own."""
     boxes = []
     for name in CONDITIONS:
-        condition = scenario.get("conditions", {}).get(name)
+        condition = (scenario.conditions or {}).get(name)
         if condition is None:
             continue
-        body = [paragraph(condition["text"] or f"(nothing to show: {condition['reason']})")]
-        if condition["fallback"]:
-            body.append(paragraph(condition["reason"] + "; shows what imp shows", "note"))
-        if condition["panels"]:
-            body.append(strip([(out / p, "") for p in condition["panels"]], PANEL_WIDTH))
-        elif condition["reason"] and not condition["fallback"]:
-            body.append(paragraph(f"no scene shown: {condition['reason']}", "note"))
-        boxes.append((CONDITION_TITLES[name], body, name == "all"))  # all: a row of its own
-    if boxes:
-        blocks.append(cards(boxes))
-    return [Section(f"Scenario {scenario['id']}", blocks)]
+        choice = condition.choice
+        body = [paragraph(condition.text or f"(nothing to show: {choice.reason})")]
+        if choice.fallback:
+            body.append(paragraph(choice.reason + "; shows what imp shows", "note"))
+        if condition.panels:
+            body.append(strip([(out / p, "") for p in condition.panels], PANEL_WIDTH))
+        elif choice.reason and not choice.fallback:
+            body.append(paragraph(f"no scene shown: {choice.reason}", "note"))
+        boxes.append((CONDITION_TITLES[name], body, name == "all"))
+    return cards(boxes) if boxes else None
+
+
+def scenario_sections(scenario: ScenarioResult, out: Path) -> list[Section]:
+    blocks = [figure(out / scenario.start_image, "the room at the query state", 224)]
+    if scenario.queries:
+        blocks.append(paragraph("User's query: " + " / ".join(f"“{q}”" for q in scenario.queries)))
+    if scenario.user_model:
+        blocks.append(user_model_table(scenario))
+    if scenario.scenes:
+        blocks.extend(scene_table(scenario.scenes))
+    cards_block = condition_cards(scenario, out)
+    if cards_block is not None:
+        blocks.append(cards_block)
+    return [Section(f"Scenario {scenario.id}", blocks)]

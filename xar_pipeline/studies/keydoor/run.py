@@ -59,6 +59,12 @@ from xar_pipeline.importance import RewardModel, explain_plan
 from xar_pipeline.studies.keydoor.manifest import Manifest
 from xar_pipeline.present import ModelView, explain_scenario
 from xar_pipeline.studies.keydoor.report import keydoor_sections
+from xar_pipeline.studies.keydoor.results import (
+    ConditionResult,
+    MapEstimate,
+    ScenarioResult,
+    UserModelResult,
+)
 from xar_pipeline.present.report import write_report
 from xar_pipeline.types import Scene
 from xar_pipeline.user_model import estimate_from_queries, parse_query
@@ -120,8 +126,8 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
     with timings.stage("present"):
         conditions = explain_scenarios(manifest, scenes, models, user_models, out,
                                        seeds["present"])
-    scenarios = [scenario_entry(manifest, scenario, out, start_images, user_models, scenes,
-                                conditions) for scenario in manifest.scenarios]
+    scenarios = [scenario_result(manifest, scenario, out, start_images, user_models, scenes,
+                                 conditions) for scenario in manifest.scenarios]
     # 8. Simulated observers: which map is the robot's, after each condition's explanation?
     evaluation = None
     if manifest.evaluation is not None:
@@ -131,13 +137,13 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
     body = {"policy": {**policy, "train_layouts": len(train_layouts),
                        "held_out_layouts": len(held_out), "timesteps": training_log["timesteps"],
                        "checks": training_log["checks"], "path": POLICY_FILE},
-            "world_models": models.entries, "scenarios": scenarios,
+            "world_models": models.entries, "scenarios": [s.to_dict() for s in scenarios],
             **({"evaluation": evaluation.to_dict()} if evaluation is not None else {})}
     header = results_header(manifest, timings)
     write_results(out, header, body)
     results = {**header, **body}
     write_report(out / "report.html", f"xar: {manifest.name}",
-                 keydoor_sections(results, out)
+                 keydoor_sections(policy, timings, scenarios, out)
                  + (list(evaluation_sections(evaluation)) if evaluation is not None else []))
     summary = (f"success rate on {policy['n_layouts']} held-out layouts: "
                f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
@@ -207,14 +213,14 @@ def room_world_models(manifest: Manifest, agent: PPOAgent, experience, rooms: di
 
 def explain_scenarios(manifest: Manifest, scenes: dict, models: RoomWorldModels,
                       user_models: dict, out: Path, seed: int) -> dict:
-    """Per scenario with scenes, each condition's choice, sentence, panels and crossed cells."""
+    """Per scenario with scenes, each condition's :class:`ConditionResult`."""
     conditions = {}
     for i, scenario in enumerate(manifest.scenarios):
         if not scenes.get(scenario.id):
             continue
         room = manifest.layout(scenario).room
         user = user_models.get(scenario.id)
-        user_room = KeyDoorLayout.from_dict(user["estimated"]) if user else None
+        user_room = user.estimate.room if user else None
         explanations = explain_scenario(
             scenes[scenario.id], room, model_view(models.learned[room.layout_id], room),
             model_view(models.ideal[room.layout_id], room),
@@ -222,33 +228,31 @@ def explain_scenarios(manifest: Manifest, scenes: dict, models: RoomWorldModels,
                 enumerate_world_model(KeyDoorDynamics(user_room)), user_room),
             scenario.locations, out / "panels" / scenario.id, derive(seed, i))
         conditions[scenario.id] = {
-            name: {**choice.to_dict(), "text": explanation.text,
-                   "panels": [str(p.relative_to(out)) for p in explanation.panel_paths],
-                   "crossed": [list(cell) for cell in explanation.crossed]}
+            name: ConditionResult(choice, explanation.text,
+                                  tuple(str(p.relative_to(out)) for p in explanation.panel_paths),
+                                  explanation.crossed)
             for name, (explanation, choice) in explanations.items()}
     return conditions
 
 
-def scenario_entry(manifest: Manifest, scenario, out: Path, start_images: dict,
-                   user_models: dict, scenes: dict, conditions: dict) -> dict:
-    """One scenario's ``results.json`` entry (the run-folder contract's keys)."""
-    sid, layout = scenario.id, manifest.layout(scenario)
-    return {"id": sid, "layout_id": layout.room.layout_id, "layout": layout.to_dict(),
-            "query": list(scenario.user_model.queries if scenario.user_model else ()),
-            "target": "the goal",
-            "locations": {k: list(v) for k, v in scenario.locations.items()},
-            "start_image": str(start_images[sid].relative_to(out)),
-            **({"user_model": user_models[sid]} if sid in user_models else {}),
-            **({"scenes": [scene.to_dict() for scene in scenes[sid]]} if sid in scenes else {}),
-            **({"conditions": conditions[sid]} if sid in conditions else {})}
+def scenario_result(manifest: Manifest, scenario, out: Path, start_images: dict,
+                    user_models: dict, scenes: dict, conditions: dict) -> ScenarioResult:
+    """Everything found for one scenario, typed (``to_dict`` is its results.json entry)."""
+    sid = scenario.id
+    return ScenarioResult(
+        sid, manifest.layout(scenario),
+        tuple(scenario.user_model.queries if scenario.user_model else ()),
+        dict(scenario.locations), str(start_images[sid].relative_to(out)),
+        user_models.get(sid), tuple(scenes[sid]) if sid in scenes else None,
+        conditions.get(sid))
 
 
-def observe(manifest: Manifest, scenarios: list[dict], models: RoomWorldModels, seed: int):
+def observe(manifest: Manifest, scenarios: list[ScenarioResult], models: RoomWorldModels,
+            seed: int):
     """The simulated observers' answers to question 1 after each condition's explanation."""
-    rooms = {s.id: manifest.layout(s).room for s in manifest.scenarios}
-    studies = [study_scenario(entry, model_view(models.learned[entry["layout_id"]],
-                                                rooms[entry["id"]]))
-               for entry in scenarios]
+    studies = [study_scenario(scenario, model_view(models.learned[scenario.room.layout_id],
+                                                   scenario.room))
+               for scenario in scenarios]
     return evaluate_explanations([s for s in studies if s is not None], manifest.evaluation,
                                  seed)
 
@@ -351,7 +355,8 @@ def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, che
     return agent, merge_experience(r.experience for r in recorders), log
 
 
-def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: int) -> dict:
+def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: int
+                      ) -> UserModelResult:
     """Stage 2 for one scenario: which candidate room the user holds, by the manifest's method
     (``estimated``), and by each method beside it: CAV, posterior and AND-search."""
     layout, spec = manifest.layout(scenario), scenario.user_model
@@ -361,21 +366,14 @@ def user_model_result(manifest: Manifest, scenario, learned_models: dict, seed: 
                                      manifest.user_model, seed)
     true = KeyDoorLayout(room.size, spec.true_layout.keys, spec.true_layout.door)
 
-    def describe(index):
-        return None if index is None else estimate.candidates[index].room.to_dict()
+    def guess(index: int | None) -> MapEstimate:
+        found = None if index is None else estimate.candidates[index].room
+        return MapEstimate(found, found == true)
 
-    def is_true(index):
-        return index is not None and estimate.candidates[index].room == true
-
-    def result(index):
-        return {"estimated": describe(index), "correct": is_true(index)}
-
-    return {"estimated": describe(estimate.estimated), "true": true.to_dict(),
-            "correct": is_true(estimate.estimated), "method": estimate.method,
-            "family": spec.family, "n_candidates": len(estimate.candidates),
-            "queries": [q.to_dict() for q in queries],
-            "cav": result(estimate.cav), "posterior": result(estimate.posterior),
-            "and_search": result(estimate.and_search)}
+    return UserModelResult(true, estimate.method, spec.family, len(estimate.candidates),
+                           tuple(queries), {"cav": guess(estimate.cav),
+                                            "posterior": guess(estimate.posterior),
+                                            "and_search": guess(estimate.and_search)})
 
 
 def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
