@@ -27,7 +27,7 @@ from xar_pipeline.importance.ate import (
     exact_expected_reward,
     monte_carlo_expected_reward,
 )
-from xar_pipeline.importance.concepts import ActionConcept, shap_importance
+from xar_pipeline.importance.concepts import shap_importance
 from xar_pipeline.run import parse_manifest
 from xar_pipeline.studies.keydoor.run import load_policy, make_env, scenario_rewards
 from xar_pipeline.world_model import enumerate_world_model
@@ -52,10 +52,7 @@ def main() -> None:
     config = manifest.importance
     scenes = explain_plan(steps, agent, view, world_model, ACTION_NAMES, rewards,
                           type(config)(**{**config.__dict__, "monte_carlo_rollouts": 0}), 0)
-    concepts = [ActionConcept(tuple((c["feature"], c["before"], c["after"])
-                                    for c in s.concept["changes"]), s.concept["name"])
-                for s in scenes]
-    concepts = [c for c in concepts if c.changes]
+    concepts = [s.concept for s in scenes if s.concept.changes]
 
     # What explain_plan does for the exact importance of every concept of the plan.
     started = time.perf_counter()

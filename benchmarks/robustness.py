@@ -240,7 +240,7 @@ def explain_room(manifest, agent, room: KeyDoorLayout, n_queries: int, config: I
                               rewards, config, explain_seed)
         records.append(PlanRecord(
             room.layout_id, start, scenes[0].best_reward,
-            tuple(StepRecord(kind, bool(scene.important), scene.concept["name"],
+            tuple(StepRecord(kind, bool(scene.important), scene.concept.name,
                              scene_measures(scene))
                   for kind, scene in zip(step_kinds(steps), scenes))))
     return records, failed

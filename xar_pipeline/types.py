@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Protocol, Sequence, runtime_checkable
 
 import networkx as nx
 import numpy as np
@@ -55,6 +55,55 @@ class EvaluationResult:
     n_layouts: int
 
 
+#: ``(feature, before, after)`` for each feature a concept is about
+Changes = tuple[tuple[str, float, float], ...]
+
+
+@dataclass(frozen=True)
+class ActionConcept:
+    """The features a step changed that matter to the policy, each ``(name, before, after)``."""
+
+    changes: Changes
+    name: str
+
+    def realized_by(self, before: np.ndarray, after: np.ndarray,
+                    feature_names: Sequence[str]) -> bool:
+        """Whether the step ``before -> after`` (subjective features) realizes this concept:
+        every feature of the concept goes from its ``before`` to its ``after`` value, whatever
+        the other features do. An empty concept is realized by no step."""
+        if not self.changes:
+            return False
+        return all(before[feature_names.index(n)] == b and after[feature_names.index(n)] == a
+                   for n, b, a in self.changes)
+
+    def endpoints(self, features: np.ndarray, feature_names: Sequence[str]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """For rows of subjective features, which can start a step realizing this concept
+        and which can end one: ``realized_by(x, y)`` is ``starts[x] and ends[y]``."""
+        if not self.changes:
+            none = np.zeros(len(features), dtype=bool)
+            return none, none
+        columns = [feature_names.index(n) for n, _, _ in self.changes]
+        starts = (features[:, columns] == [b for _, b, _ in self.changes]).all(axis=1)
+        ends = (features[:, columns] == [a for _, _, a in self.changes]).all(axis=1)
+        return starts, ends
+
+    def to_dict(self) -> dict:
+        return {"name": self.name,
+                "changes": [{"feature": n, "before": b, "after": a} for n, b, a in self.changes]}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "ActionConcept":
+        """The concept :meth:`to_dict` wrote."""
+        return cls(tuple((c["feature"], c["before"], c["after"]) for c in data["changes"]),
+                   data["name"])
+
+    @property
+    def features(self) -> set[str]:
+        """The features the concept is about."""
+        return {name for name, _, _ in self.changes}
+
+
 @dataclass(frozen=True)
 class Scene:
     """One step of the agent's plan from the query state to the target state, with what the
@@ -69,7 +118,7 @@ class Scene:
 
     step: int
     transition: Transition
-    concept: dict
+    concept: ActionConcept
     importance: float
     important: bool
     baseline_importance: float
@@ -83,7 +132,7 @@ class Scene:
         return {"step": self.step, "state": list(self.transition.state),
                 "action": self.transition.action,
                 "next_state": list(self.transition.next_state),
-                "concept": self.concept, "importance": self.importance,
+                "concept": self.concept.to_dict(), "importance": self.importance,
                 "importance_policy": self.importance_policy,
                 "importance_replan": self.importance_replan, "measure": self.measure,
                 "best_reward": self.best_reward,
@@ -96,7 +145,7 @@ class Scene:
         reward and end are not written: read back, they are 0 and False."""
         return cls(entry["step"], Transition(tuple(entry["state"]), entry["action"],
                                              tuple(entry["next_state"]), 0.0, False),
-                   entry["concept"], entry["importance"], entry["important"],
+                   ActionConcept.from_dict(entry["concept"]), entry["importance"], entry["important"],
                    entry["baseline_importance"], entry["importance_policy"],
                    entry["importance_replan"], entry["measure"], entry["best_reward"],
                    entry["monte_carlo"])

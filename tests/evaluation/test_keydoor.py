@@ -85,7 +85,7 @@ def test_a_results_json_scenario_becomes_a_study_scenario():
     view = KeyDoorView(room)
     learned = ModelView(enumerate_world_model(KeyDoorDynamics(room)), view.features,
                         view.feature_names)
-    scene = Scene(1, Transition(*TURN[:2], TURN[2], 0.0, False), TOWARD_KEY.to_dict(), 0.5,
+    scene = Scene(1, Transition(*TURN[:2], TURN[2], 0.0, False), TOWARD_KEY, 0.5,
                   True, 0.0, importance_policy=0.7, importance_replan=0.5, measure="replan",
                   best_reward=0.9)
     concept, edges = scene_marks(scene, learned)

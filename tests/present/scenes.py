@@ -2,7 +2,7 @@
 
 from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorView
 from xar_pipeline.present.conditions import ModelView
-from xar_pipeline.types import Scene, Transition
+from xar_pipeline.types import ActionConcept, Scene, Transition
 from xar_pipeline.world_model import enumerate_world_model
 
 GOAL_7X7 = (5, 5)
@@ -13,8 +13,7 @@ def scene(step, state, action, next_state, name, changes, important):
     goal of a 7x7 room ends the episode."""
     return Scene(step, Transition(state, action, next_state, 0.0,
                                   tuple(next_state[:2]) == GOAL_7X7),
-                 {"name": name, "changes": [{"feature": f, "before": b, "after": a}
-                                            for f, b, a in changes]},
+                 ActionConcept(tuple(changes), name),
                  0.9 if important else 0.0, important, 0.0,
                  importance_policy=0.9 if important else 0.0,
                  importance_replan=0.9 if important else 0.0, measure="replan", best_reward=0.9)

@@ -70,17 +70,15 @@ def test_imp_is_the_first_important_scene(important, expected):
 
 def test_objects_the_user_expects_come_from_the_conditions_own_edges():
     from xar_pipeline.present import object_differences
-    from xar_pipeline.present.conditions import concept_of
 
     ideal, user = model_view(AGENT_ROOM), model_view(USER_ROOM)
     choice = choose_scenes(SCENES, ideal, ideal, user, seed=0)["wmimp"]
-    denied, revealed = object_differences(concept_of(SCENES[1]), choice, ideal, user)
+    denied, revealed = object_differences(SCENES[1].concept, choice, ideal, user)
     assert denied == [("key", (1, 3))] and revealed == [("key", (1, 1))]
 
 
 def test_a_model_that_never_saw_the_key_taken_denies_the_key():
     from xar_pipeline.present import object_differences
-    from xar_pipeline.present.conditions import concept_of
 
     ideal = model_view(AGENT_ROOM)
     graph = ideal.graph.copy()
@@ -91,7 +89,7 @@ def test_a_model_that_never_saw_the_key_taken_denies_the_key():
     choice = choose_scenes(SCENES, learned, ideal, same_map, seed=0)["wmimp"]
     assert choice.steps == (2,) and choice.missing  # the gap reads as a difference, and
     # the learned model, knowing no way to take that key, denies it: wrong, as incompwm is
-    denied, _ = object_differences(concept_of(SCENES[1]), choice, learned, same_map)
+    denied, _ = object_differences(SCENES[1].concept, choice, learned, same_map)
     assert denied == [("key", (1, 1))]
     # with a second way to take it the model knows the key, and denies nothing
     choice_ideal = choose_scenes(SCENES, ideal, ideal, same_map, seed=0)["wmimp"]

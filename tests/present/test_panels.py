@@ -5,15 +5,14 @@ from PIL import Image
 
 from xar_pipeline.envs.keydoor import KeyDoorLayout
 from xar_pipeline.present.panels import CAPTION_HEIGHT, TILE, render_scene
-from xar_pipeline.types import Scene, Transition
+from xar_pipeline.types import ActionConcept, Scene, Transition
 
 ROOM = KeyDoorLayout(7, ((1, 5),), (3, 2), (1, 2, 1))
 
 
 def scene(state, action, next_state, name, features):
     return Scene(1, Transition(state, action, next_state, 0.0, False),
-                 {"name": name, "changes": [{"feature": f, "before": 0, "after": 1}
-                                            for f in features]}, 0.9, True, 0.0,
+                 ActionConcept(tuple((f, 0, 1) for f in features), name), 0.9, True, 0.0,
                  importance_policy=0.9, importance_replan=0.9, measure="replan", best_reward=0.9)
 
 

@@ -32,12 +32,16 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 
 import networkx as nx
 
-from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout, KeyDoorView, ahead_of
+from xar_pipeline.envs.keydoor import (
+    KeyDoorDynamics,
+    KeyDoorLayout,
+    KeyDoorView,
+    ahead_of,
+)
 from xar_pipeline.evaluation.observers import Fact, StudyScenario
-from xar_pipeline.importance.concepts import ActionConcept
 from xar_pipeline.present import scene_marks
 from xar_pipeline.present.conditions import Edge, ModelView
-from xar_pipeline.types import State, WorldModel
+from xar_pipeline.types import ActionConcept, State, WorldModel
 from xar_pipeline.user_model.candidates import candidate_layouts
 from xar_pipeline.world_model import enumerate_world_model
 

@@ -134,7 +134,7 @@ def explain_plan(
         estimate = None
         if rollouts is not None and concept.changes:
             estimate = rollouts.of_blocking(concept_realizer(concept, view), rng)
-        scenes.append(Scene(step=t + 1, transition=transition, concept=concept.to_dict(),
+        scenes.append(Scene(step=t + 1, transition=transition, concept=concept,
                             importance=importance,
                             important=importance > config.threshold * exact.best,
                             baseline_importance=baseline,

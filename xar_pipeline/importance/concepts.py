@@ -10,48 +10,11 @@ action it chose in that state.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
-
-#: ``(feature, before, after)`` for each feature a concept is about
-Changes = tuple[tuple[str, float, float], ...]
-
-
-@dataclass(frozen=True)
-class ActionConcept:
-    """The features a step changed that matter to the policy, each ``(name, before, after)``."""
-
-    changes: Changes
-    name: str
-
-    def realized_by(self, before: np.ndarray, after: np.ndarray,
-                    feature_names: Sequence[str]) -> bool:
-        """Whether the step ``before -> after`` (subjective features) realizes this concept:
-        every feature of the concept goes from its ``before`` to its ``after`` value, whatever
-        the other features do. An empty concept is realized by no step."""
-        if not self.changes:
-            return False
-        return all(before[feature_names.index(n)] == b and after[feature_names.index(n)] == a
-                   for n, b, a in self.changes)
-
-    def endpoints(self, features: np.ndarray, feature_names: Sequence[str]
-                  ) -> tuple[np.ndarray, np.ndarray]:
-        """For rows of subjective features, which can start a step realizing this concept
-        and which can end one: ``realized_by(x, y)`` is ``starts[x] and ends[y]``."""
-        if not self.changes:
-            none = np.zeros(len(features), dtype=bool)
-            return none, none
-        columns = [feature_names.index(n) for n, _, _ in self.changes]
-        starts = (features[:, columns] == [b for _, b, _ in self.changes]).all(axis=1)
-        ends = (features[:, columns] == [a for _, _, a in self.changes]).all(axis=1)
-        return starts, ends
-
-    def to_dict(self) -> dict:
-        return {"name": self.name,
-                "changes": [{"feature": n, "before": b, "after": a} for n, b, a in self.changes]}
+from xar_pipeline.types import ActionConcept, Changes
 
 
 def shap_importance(

@@ -12,16 +12,14 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from xar_pipeline.envs.keydoor import ahead_of, cell_at_offset
-from xar_pipeline.importance.concepts import ActionConcept
 from xar_pipeline.present.conditions import (
     CONDITIONS,
     Choice,
     Edge,
     ModelView,
     choose_scenes,
-    concept_of,
 )
-from xar_pipeline.types import Explanation, Scene
+from xar_pipeline.types import ActionConcept, Explanation, Scene
 
 
 def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: ModelView,
@@ -45,7 +43,7 @@ def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: M
     for condition, choice in choose_scenes(scenes, learned, ideal, user, seed).items():
         shown = [by_step[step] for step in choice.steps]
         possible = [scene_marks(s, learned)[1] for s in shown]
-        denied, revealed = (object_differences(concept_of(shown[0]), choice,
+        denied, revealed = (object_differences(shown[0].concept, choice,
                                                models[choice.model], user)
                             if choice.missing or choice.unexpected else ((), ()))
         crossed = tuple(cell for _, cell in denied)
@@ -60,7 +58,7 @@ def scene_marks(scene: Scene, learned: ModelView) -> tuple[ActionConcept | None,
     """What the panel of ``scene`` tints: the moves realizing its concept in the robot's
     learned model, or, where none does, the step's own outcomes as plain moves (concept
     None). Simulated observers read panels through this too."""
-    concept = concept_of(scene)
+    concept = scene.concept
     realized = learned.realizations(concept)
     if realized:
         return concept, realized

@@ -29,8 +29,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from xar_pipeline.importance.concepts import ActionConcept
-from xar_pipeline.types import Scene, State, WorldModel
+from xar_pipeline.types import ActionConcept, Scene, State, WorldModel
 
 CONDITIONS = ("wmimp", "imp", "compwm", "incompwm", "random", "all")
 
@@ -101,15 +100,10 @@ class Choice:
                    data["reason"], data["model"])
 
 
-def concept_of(scene: Scene) -> ActionConcept:
-    return ActionConcept(tuple((c["feature"], c["before"], c["after"])
-                               for c in scene.concept["changes"]), scene.concept["name"])
-
-
 def difference(scene: Scene, agent: ModelView, user: ModelView
                ) -> tuple[frozenset[Edge], frozenset[Edge]]:
     """``(missing, unexpected)`` of ``scene`` between the agent's and the user's model."""
-    concept = concept_of(scene)
+    concept = scene.concept
     if concept.changes:
         mine, theirs = agent.realizations(concept), user.realizations(concept)
     else:

@@ -32,7 +32,7 @@ IMPOSSIBLE = (255, 40, 40)
 
 def shown_objects(scene: Scene) -> set[str]:
     """Which of key, door, goal the scene is about (its concept's features, or its action)."""
-    features = {c["feature"] for c in scene.concept["changes"]}
+    features = scene.concept.features
     shown = {obj for obj in ("key", "door", "goal") if any(f.startswith(obj) for f in features)}
     if "holding_key" in features:
         shown.add("key")
@@ -83,7 +83,7 @@ def render_scene(room, scene: Scene, number: int, possible: Iterable[Edge],
         draw.line(box, fill=IMPOSSIBLE, width=3)
         draw.line((box[0], box[3], box[2], box[1]), fill=IMPOSSIBLE, width=3)
     font = ImageFont.load_default(size=14)
-    draw.text((4, size * tile + 3), f"({number}) {scene.concept['name']}", fill="black",
+    draw.text((4, size * tile + 3), f"({number}) {scene.concept.name}", fill="black",
               font=font)
     return write_atomic(Path(path), lambda tmp: panel.save(tmp, format="PNG"))
 

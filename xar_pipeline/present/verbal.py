@@ -15,7 +15,6 @@ from xar_pipeline.present.conditions import (
     NO_IMPORTANT_SCENE,
     NO_USER_MODEL,
     Choice,
-    concept_of,
 )
 from xar_pipeline.types import Scene
 
@@ -33,7 +32,7 @@ def place(cell: Cell, locations: Mapping[str, Cell]) -> str:
 def scene_phrase(scene: Scene, room, locations: Mapping[str, Cell], take: str = "get") -> str:
     """What the agent does in ``scene``, as a verb phrase: "get the key at location B"."""
     t = scene.transition
-    name = scene.concept["name"]
+    name = scene.concept.name
     if name == "take the key" or (t.action == "pickup" and t.next_state[3] > t.state[3]):
         return f"{take} the key at {place(ahead_of(t.state), locations)}"
     if name == "open the door" or (t.action == "open" and t.next_state[4] > t.state[4]):
@@ -48,7 +47,7 @@ def scene_phrase(scene: Scene, room, locations: Mapping[str, Cell], take: str = 
                          "door": "go through the door" if t.state[4] else "open the door"}
             return f"{intention[obj]} at {place(cell, locations)}"
         return f"{name} at {place(cell, locations)}"
-    if concept_of(scene).changes:
+    if scene.concept.changes:
         return name
     return ("go straight " + DIRECTION_NAMES[t.state[2] % 4] if t.action == "forward"
             else "turn " + t.action if t.action in ("left", "right") else f"try to {t.action}")

@@ -57,7 +57,7 @@ def scene_table(scenes: Sequence[Scene]) -> list[str]:
         f"importance: {label}" + (" *" if name == measure else "")
         for name, label in MEASURES.items()] + ["Monte Carlo 95% (own policy)",
                                                 "2021 baseline", "important"]
-    rows = [(s.step, s.transition.action, s.concept["name"], float(s.importance_policy),
+    rows = [(s.step, s.transition.action, s.concept.name, float(s.importance_policy),
              float(s.importance_replan),
              "" if not s.monte_carlo else
              f"{s.monte_carlo['low']:.3f} .. {s.monte_carlo['high']:.3f}",
