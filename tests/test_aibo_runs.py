@@ -6,6 +6,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from xar_pipeline.envs.aibo import (
@@ -21,10 +22,13 @@ from xar_pipeline.envs.aibo import (
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.run import load_manifest
 from xar_pipeline.run import run_experiment
+from xar_pipeline.present.tabular import Known, explain
 from xar_pipeline.studies.petrobot.preferences import (
+    PreferenceVocabulary,
     favourite_sequence,
     user_sessions,
 )
+from xar_pipeline.studies.petrobot.survival import SurvivalVocabulary
 from xar_pipeline.world_model import load_world_model
 
 from tests.cli import xar
@@ -232,3 +236,37 @@ def test_bad_manifests_get_one_line(tmp_path):
             load_manifest(bad)
     for name in ("aibo_survival", "aibo_preferences"):
         assert load_manifest(EXPERIMENTS / f"{name}.yaml").env.id == name
+
+
+def test_the_pet_robot_answers_in_its_own_words_through_the_tabular_explainer():
+    nan = float("nan")
+    prefs = PreferenceVocabulary(BEHAVIOURS, "being stroked")
+    # The likelier behaviour is not the chosen one: "why not" gives the Q-values.
+    got = explain(Known(np.array([1.0, 5.0, 3.0]), {"learned_model": np.array([0.2, 0.5, 0.9])},
+                        np.ones(3, bool)), prefs, "to start with")
+    assert (got.action, got.other) == ("shake", "turn")
+    assert got.why["learned_model"] == ("I shook the paw because it has a 50% probability of "
+                                        "being stroked.")
+    assert got.why_not["learned_model"] == ("I did not turn to the sound because it has a "
+                                            "Q-value of 3.000, while shaking the paw has a "
+                                            "Q-value of 5.000.")
+    # The other behaviour never tried: both answers say so.
+    untried = explain(Known(np.array([172.3, 0.0, 0.0]),
+                            {"learned_model": np.array([2 / 3, nan, nan])},
+                            np.array([True, False, False]), np.array([True, False, True])),
+                      prefs, "after shaking the paw")
+    never = ("I never tried to turn to the sound after shaking the paw while learning, so I "
+             "cannot say how likely it is to succeed.")
+    assert untried.other == "turn"
+    assert untried.why["learned_model"] == untried.why_not_untried == never
+    survival = SurvivalVocabulary(SURVIVAL_ACTIONS, "keeping me alive")
+    full = explain(Known(np.array([900.0, 800.0]), {"learned_model": np.array([0.8, 1.0])},
+                         np.ones(2, bool)), survival, "with my battery at 9",
+                   asked_where="with your battery at 9")
+    assert full.question == "Why did you play with your battery at 9?"
+    assert full.why["learned_model"] == (
+        "I played because, with my battery at 9, playing on still has an 80% chance of keeping "
+        "me alive (going to the charger: 100%), and only playing earns me a reward.")
+    assert full.why_not["learned_model"] == ("I did not go to the charger because it has a "
+                                             "Q-value of 800.000, while playing on has a "
+                                             "Q-value of 900.000.")

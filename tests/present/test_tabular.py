@@ -3,7 +3,7 @@
 import numpy as np
 
 from xar_pipeline.envs.gridworld import ACTION_NAMES, DIRECTIONS
-from xar_pipeline.present.tabular import Known, Vocabulary, explain
+from xar_pipeline.present.tabular import Known, Vocabulary, explain, labelled_table
 from xar_pipeline.present.verbal import ActionWords, never_tried
 
 DOWN, UP, RIGHT, LEFT = range(4)
@@ -120,3 +120,13 @@ def test_a_study_says_its_own_answers_and_asks_in_its_own_words():
         "I never tried to move south here while learning, so I cannot say how likely it is to "
         "succeed.")
 
+
+
+def test_a_labelled_table_names_rows_and_columns_and_leaves_out_what_is_undefined():
+    table = np.array([[0.5, np.nan], [2.0, 3.0], [7.0, 8.0]])
+    tried = np.array([[True, True], [False, True], [True, True]])
+    rows = {"(1,0)": 1, "(0,0)": 0}  # in this order, row 2 left out
+    assert labelled_table(table, rows, ("down", "up"), tried) == {
+        "(1,0)": {"down": None, "up": 3.0}, "(0,0)": {"down": 0.5, "up": None}}
+    assert list(labelled_table(table, rows, ("down", "up"))) == ["(1,0)", "(0,0)"]
+    assert labelled_table(table, rows, ("down", "up"))["(1,0)"] == {"down": 2.0, "up": 3.0}

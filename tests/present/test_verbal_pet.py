@@ -6,7 +6,6 @@ from xar_pipeline.present.verbal import (
     battery_situation,
     behaviour_situation,
     blocking_cost,
-    pet_question,
     survival_why,
 )
 
@@ -40,11 +39,10 @@ def test_survival_why_when_the_charger_is_out_of_reach_or_both_are_safe():
                                                    "favour it, although")
 
 
-def test_questions_and_costs():
-    assert pet_question(CHARGE, battery_situation(2, False, "your")) == (
-        "Why did you go to the charger with your battery at 2?")
-    assert pet_question(PET_WORDS["follow"], behaviour_situation("shaking the paw"),
-                        negated=True) == "Why did you not follow the ball after shaking the paw?"
+def test_situations_and_costs():
+    assert battery_situation(2, False, "your") == "with your battery at 2"
+    assert battery_situation(9, True) == "at the charger, with my battery at 9"
+    assert behaviour_situation("shaking the paw") == "after shaking the paw"
     assert behaviour_situation(None) == "to start with"
     assert blocking_cost(PET_WORDS["shake"], "to start with", 568.3, "seconds of stroking") == (
         "If I could not shake the paw to start with, I would expect 568 seconds of stroking "

@@ -12,8 +12,9 @@ An action never tried while learning leaves nothing to cite: the answers that ne
 :func:`~xar_pipeline.present.verbal.never_tried` instead.
 
 :func:`explain` takes what the agent knows of the state (:class:`Known`) and how the study
-speaks (:class:`Vocabulary`; a study with answers of its own subclasses it) and returns the
-answers (:class:`WhyWhyNot`).
+speaks (:class:`Vocabulary`; a study with answers of its own subclasses it, as the pet robot
+does) and returns the answers (:class:`WhyWhyNot`). :func:`labelled_table` writes a
+state-action table as ``results.json`` holds it, ``{state: {action: value}}``.
 """
 
 from __future__ import annotations
@@ -159,3 +160,14 @@ def explain(known: Known, vocabulary: Vocabulary, where: str, asked: int | None 
         why_not={} if why_not_untried else {
             m: vocabulary.why_not(option(other, m), option(chosen, m), where) for m in known.p},
         why_untried=why_untried, why_not_untried=why_not_untried)
+
+
+def labelled_table(table: np.ndarray, rows: Mapping[str, int], actions: Sequence[str],
+                   mask: np.ndarray | None = None) -> dict:
+    """``{state: {action: value}}`` of a ``(n_states, n_actions)`` table over ``rows`` (state
+    name -> row of ``table``, in their order; the states the agent acts in) and ``actions``
+    (the column names); None where ``mask`` is False (a pair never tried) or the value is
+    undefined (not finite)."""
+    return {label: {name: (None if (mask is not None and not mask[s, a])
+                           or not np.isfinite(table[s, a]) else float(table[s, a]))
+                    for a, name in enumerate(actions)} for label, s in rows.items()}

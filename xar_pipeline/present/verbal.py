@@ -272,12 +272,6 @@ def behaviour_situation(running: str | None) -> str:
     return "to start with" if running is None else f"after {running}"
 
 
-def pet_question(action: ActionWords, situation: str, negated: bool = False) -> str:
-    """ "Why did you go to the charger with your battery at 2?" / "Why did you not follow the
-    ball after shaking the paw?" """
-    return f"Why did you {'not ' if negated else ''}{action.base} {situation}?"
-
-
 def survival_why(action: ActionWords, other: ActionWords, situation: str, p_action: float,
                  p_other: float, rewarded: bool) -> str:
     """Why the robot took ``action`` rather than ``other``, by their chances of keeping it

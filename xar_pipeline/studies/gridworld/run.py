@@ -101,10 +101,12 @@ class Success:
     against_exact: Mapping[str, dict]
 
     def to_dict(self, world: GridWorld) -> dict:
-        return {**{name: named_table(self.tables[name], world, self.tried)
-                   for name in (*METHODS, "exact", "q_values")},
-                "softmax": named_table(self.tables["softmax"], world),
-                "n_transitions": named_table(self.tables["n_transitions"], world, self.tried),
+        def table(name: str, mask: np.ndarray | None = self.tried) -> dict:
+            return tabular.labelled_table(self.tables[name], acting_rows(world), ACTION_NAMES,
+                                          mask)
+
+        return {**{name: table(name) for name in (*METHODS, "exact", "q_values")},
+                "softmax": table("softmax", None), "n_transitions": table("n_transitions"),
                 "introspection_sigma": world.slip,
                 "comparison": dict(self.comparison), "against_exact": dict(self.against_exact)}
 
@@ -256,9 +258,8 @@ def explain(trained: Trained, found: Success, item: ExplainConfig) -> tabular.Wh
 
 def greedy_actions(trained: Trained) -> dict[str, str]:
     """Cell name -> the action of highest Q, in every cell the agent acts in."""
-    world = trained.world
-    return {state_label(c): ACTION_NAMES[trained.agent.greedy_action(world.index_of(c))]
-            for c in world.cells() if not world.is_terminal(c)}
+    return {label: ACTION_NAMES[trained.agent.greedy_action(s)]
+            for label, s in acting_rows(trained.world).items()}
 
 
 # -- results.json -------------------------------------------------------------------------------
@@ -286,18 +287,10 @@ def pooled_policy(tasks: Mapping[str, TaskResult]) -> dict:
                           "training_episodes": r.training_episodes} for t, r in tasks.items()}}
 
 
-def named_table(table: np.ndarray, world: GridWorld, tried: np.ndarray | None = None) -> dict:
-    """``{"(x,y)": {action: value}}`` over the cells the agent acts in; None where the pair
-    was never tried (or the value is undefined)."""
-    out = {}
-    for cell in world.cells():
-        if world.is_terminal(cell):
-            continue
-        s = world.index_of(cell)
-        out[state_label(cell)] = {
-            name: (None if (tried is not None and not tried[s, a]) or not np.isfinite(table[s, a])
-                   else float(table[s, a])) for a, name in enumerate(ACTION_NAMES)}
-    return out
+def acting_rows(world: GridWorld) -> dict[str, int]:
+    """Cell name -> state index, over the cells the agent acts in (not terminal), in the
+    world's order: the rows of the ``success`` tables."""
+    return {state_label(c): world.index_of(c) for c in world.cells() if not world.is_terminal(c)}
 
 
 def summary(tasks) -> tuple[str, ...]:

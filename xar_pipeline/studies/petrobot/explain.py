@@ -4,7 +4,9 @@
 3. :func:`world_models`: the learned one (experience) and the ideal one, saved and drawn;
 4. :func:`success_estimates` and :func:`action_importance`: for every state the robot acts in,
    each action's probability of success and importance;
-5. :func:`explain_states`: why the chosen action, why not the other.
+5. :func:`explain_states`: why the chosen action, why not the other, by the one explainer of
+   a tabular agent (:func:`~xar_pipeline.present.tabular.explain`) in the pet robot's words
+   (:class:`PetVocabulary`).
 
 The probability of success of an action has four columns: memory-based (Algorithm 1) and
 learning-based (Algorithm 2), which estimate it for the policy that explored (near random
@@ -23,7 +25,7 @@ import dataclasses
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -31,20 +33,53 @@ from xar_pipeline.agents.tabular import Step, TabularAgent
 from xar_pipeline.envs.aibo import Preferences, Survival
 from xar_pipeline.importance.removal import removal_importance
 from xar_pipeline.importance.success import LearningBased, MemoryBased, exact_success
+from xar_pipeline.present import tabular
 from xar_pipeline.present.plots import state_graph
 from xar_pipeline.present.verbal import (
     PET_WORDS,
     blocking_cost,
     never_tried,
-    pet_question,
+    shown,
     why_not_counterfactual,
     why_not_technical,
-    why_technical,
 )
 from xar_pipeline.types import State, WorldModel
 from xar_pipeline.world_model import build_world_model, enumerate_world_model, save_world_models
 
 SUCCESS_METHODS = ("memory", "learning", "learned_model", "ideal_model")
+#: the probability of success the answers cite: the robot's own experience
+SAID = "learned_model"
+
+
+class PetVocabulary(tabular.Vocabulary):
+    """The pet robot's words (:data:`~xar_pipeline.present.verbal.PET_WORDS`) and answers.
+
+    "Why?" weighs the chosen action against the other one (:meth:`because`, each MDP's own), so
+    it too is :func:`~xar_pipeline.present.verbal.never_tried` where the other was never tried.
+    "Why not?" is the talk's counterfactual where the chosen action is the likelier to succeed;
+    where it is not (the choice was made by reward: playing on a full battery), the technical
+    answer with the Q-values.
+    """
+
+    def __init__(self, names: Sequence[str], goal: str):
+        super().__init__(tuple(names), PET_WORDS, goal)
+
+    def why(self, chosen: tabular.Option, other: tabular.Option,
+            tried_others: Sequence[tabular.Option], where: str) -> str:
+        """:meth:`because`, or the never-tried sentence of the other action."""
+        if not other.tried:
+            return never_tried(other.words, where)
+        return self.because(chosen, other, where)
+
+    def because(self, chosen: tabular.Option, other: tabular.Option, where: str) -> str:
+        """The answer to "why?" once both actions were tried: each MDP's subclass says it."""
+        raise NotImplementedError
+
+    def why_not(self, other: tabular.Option, chosen: tabular.Option, where: str) -> str:
+        if shown(chosen.p) > shown(other.p):
+            return why_not_counterfactual(other.words, other.p, chosen.words, chosen.p,
+                                          self.goal)
+        return why_not_technical(other.words, other.q, chosen.words, chosen.q)
 
 
 @dataclass(frozen=True)
@@ -54,9 +89,8 @@ class Task:
     ``acted`` are the states the robot chooses in, in the order tables show them;
     ``succeeded`` says which states count as success for the exact probability (the charger;
     any behaviour the user liked); ``allowed`` the actions allowed in a state. The words:
-    ``situation(state, whose)`` ("with my battery at 2"), ``goal`` (what success is, "keeping
-    me alive"), ``unit`` (of the reward) and ``why(chosen, words, other_words, situation,
-    p_chosen, p_other)``, the answer to "why?".
+    ``vocabulary`` (the actions, what success is, the answers), ``situation(state, whose)``
+    ("with my battery at 2") and ``unit`` (of the reward).
     """
 
     mdp: Survival | Preferences
@@ -65,10 +99,14 @@ class Task:
     succeeded: Callable[[State], bool]
     allowed: Callable[[State], np.ndarray]
     gamma: float
+    vocabulary: PetVocabulary
     situation: Callable[[State, str], str]
-    goal: str
     unit: str
-    why: Callable[..., str]
+
+    @property
+    def rows(self) -> dict[str, int]:
+        """State name -> state index over :attr:`acted`: the rows of the tables."""
+        return {self.label(s): self.mdp.index_of(s) for s in self.acted}
 
 
 @dataclass(frozen=True)
@@ -184,46 +222,28 @@ def explain_states(task: Task, trained: Trained, success: dict[str, np.ndarray],
 
 def explain_state(task: Task, trained: Trained, success: dict[str, np.ndarray],
                   importance: np.ndarray, state: State) -> dict:
-    """Why the robot chose its action in ``state``, and why not its best alternative.
-
-    The answers use the probability of success on the learned world model: the task's own
-    "why", and the talk's counterfactual "why not" where the chosen action is the likelier to
-    succeed; where it is not (the choice was made by reward: playing on a full battery), the
-    technical answer with the Q-values instead. A pair never tried gets ``never_tried``.
-    """
+    """Why the robot chose its action in ``state``, and why not its best alternative
+    (:func:`~xar_pipeline.present.tabular.explain` in the task's vocabulary, on the probability
+    of success on the learned world model), with the values the answers cite and what losing
+    the chosen action would cost."""
     s, names = task.mdp.index_of(state), task.mdp.action_names
-    chosen, other = chosen_and_other(task, trained.agent, state)
-    words, alternative = PET_WORDS[names[chosen]], PET_WORDS[names[other]]
-    asked, situation = task.situation(state, "your"), task.situation(state, "my")
-    q, p = trained.agent.q[s], success["learned_model"][s]
-    result = {"state": task.label(state), "action": names[chosen], "other": names[other],
-              "question": pet_question(words, asked),
-              "why_not_question": pet_question(alternative, asked, negated=True),
-              "p_success": {names[chosen]: _number(p[chosen]), names[other]: _number(p[other])},
-              "q_values": {names[chosen]: float(q[chosen]), names[other]: float(q[other])},
-              "importance": _number(importance[s, chosen]),
-              "technical": why_technical(words, q[chosen]),
-              "why_not_technical": why_not_technical(alternative, q[other], words, q[chosen])}
-    missing = [a for a in (chosen, other) if not np.isfinite(p[a])]
-    if missing:
-        result["why"] = result["why_not"] = never_tried(PET_WORDS[names[missing[0]]], situation)
-    else:
-        result["why"] = task.why(chosen, words, alternative, situation, p[chosen], p[other])
-        result["why_not"] = (
-            why_not_counterfactual(alternative, p[other], words, p[chosen], task.goal)
-            if round(p[chosen], 3) > round(p[other], 3) else result["why_not_technical"])
-    result["cost"] = (blocking_cost(words, situation, importance[s, chosen], task.unit)
-                      if np.isfinite(importance[s, chosen]) else None)
-    return result
-
-
-def chosen_and_other(task: Task, agent: TabularAgent, state: State) -> tuple[int, int]:
-    """The robot's action in ``state`` and its best allowed alternative, by Q."""
-    s, allowed = task.mdp.index_of(state), task.allowed(state)
-    chosen = agent.greedy_action(s, allowed)
-    others = allowed.copy()
-    others[chosen] = False
-    return chosen, agent.greedy_action(s, others)
+    known = tabular.Known(trained.agent.q[s], {SAID: success[SAID][s]},
+                          trained.memory.taken[s] > 0, task.allowed(state))
+    situation = task.situation(state, "my")
+    answers = tabular.explain(known, task.vocabulary, situation,
+                              asked_where=task.situation(state, "your"))
+    chosen, other = names.index(answers.action), names.index(answers.other)
+    p, cost = success[SAID][s], importance[s, chosen]
+    return {"state": task.label(state), "action": answers.action, "other": answers.other,
+            "question": answers.question, "why_not_question": answers.why_not_question,
+            "p_success": {names[a]: _number(p[a]) for a in (chosen, other)},
+            "q_values": {names[a]: float(known.q[a]) for a in (chosen, other)},
+            "importance": _number(cost), "technical": answers.technical,
+            "why_not_technical": answers.why_not_technical,
+            "why": answers.why_untried or answers.why[SAID],
+            "why_not": answers.why_not_untried or answers.why_not[SAID],
+            "cost": (blocking_cost(task.vocabulary.words[answers.action], situation, cost,
+                                   task.unit) if np.isfinite(cost) else None)}
 
 
 # -- results.json entries ----------------------------------------------------------------------
@@ -242,18 +262,14 @@ def visited_q(trained: Trained) -> np.ndarray:
 def state_action_tables(task: Task, q: np.ndarray, success: dict[str, np.ndarray],
                         importance: np.ndarray) -> dict:
     """The ``q_values``, ``success`` (by method) and ``importance`` entries, each
-    :func:`table_by_label`."""
-    return {"q_values": table_by_label(task, q),
-            "success": {m: table_by_label(task, success[m]) for m in SUCCESS_METHODS},
-            "importance": table_by_label(task, importance)}
+    ``{state name: {action: value}}`` over the states the robot acts in
+    (:func:`~xar_pipeline.present.tabular.labelled_table`); None where the value is undefined
+    (never tried, not allowed)."""
+    def table(values: np.ndarray) -> dict:
+        return tabular.labelled_table(values, task.rows, task.mdp.action_names)
 
-
-def table_by_label(task: Task, table: np.ndarray) -> dict:
-    """``{state name: {action: value}}`` over the states the robot acts in; None where the
-    value is undefined (never tried, not allowed)."""
-    return {task.label(s): {name: _number(table[task.mdp.index_of(s), a])
-                            for a, name in enumerate(task.mdp.action_names)}
-            for s in task.acted}
+    return {"q_values": table(q), "success": {m: table(success[m]) for m in SUCCESS_METHODS},
+            "importance": table(importance)}
 
 
 def _number(value: float) -> float | None:

@@ -39,13 +39,15 @@ from xar_pipeline.envs.aibo import (
     running,
 )
 from xar_pipeline.present.report import Section, write_report
-from xar_pipeline.present.verbal import STROKED, ActionWords, behaviour_situation, why_human_like
+from xar_pipeline.present.tabular import Option
+from xar_pipeline.present.verbal import STROKED, behaviour_situation, why_human_like
 from xar_pipeline.run import RunResult
 from xar_pipeline.run.results import results_header, write_results
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.studies.petrobot import report
 from xar_pipeline.studies.petrobot.explain import (
+    PetVocabulary,
     Task,
     Trained,
     acting_states,
@@ -122,19 +124,20 @@ def preference_task(user: SimulatedUser, gamma: float) -> Task:
     """One user's MDP as the explaining stages see it: success is a behaviour liked."""
     mdp = Preferences(user)
     return Task(mdp, preference_state_label, acting_states(mdp), lambda s: s != NOT_ACTING,
-                allowed_actions, gamma, situation=preference_situation, goal=STROKED,
-                unit="seconds of stroking", why=preference_why)
+                allowed_actions, gamma, PreferenceVocabulary(BEHAVIOURS, STROKED),
+                situation=preference_situation, unit="seconds of stroking")
+
+
+class PreferenceVocabulary(PetVocabulary):
+    """The preferences MDP's "why?": how likely the behaviour is to be stroked."""
+
+    def because(self, chosen: Option, other: Option, where: str) -> str:
+        return why_human_like(chosen.words, chosen.p, self.goal)
 
 
 def preference_situation(state: State, whose: str) -> str:
     """ "after turning to sound", "to start with" (the same for "you" and "me")."""
     return behaviour_situation(None if running(state) is None else preference_state_label(state))
-
-
-def preference_why(chosen: int, words: ActionWords, other: ActionWords, situation: str,
-                   p_chosen: float, p_other: float) -> str:
-    """The answer to "why?": how likely the behaviour is to be stroked."""
-    return why_human_like(words, p_chosen, STROKED)
 
 
 # -- 1-2. sessions and the favourite sequence --------------------------------------------------

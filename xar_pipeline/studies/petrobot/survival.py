@@ -36,6 +36,7 @@ from xar_pipeline.envs.aibo import (
     survival_state_label,
 )
 from xar_pipeline.present.report import write_report
+from xar_pipeline.present.tabular import Option
 from xar_pipeline.present.verbal import battery_situation, survival_why
 from xar_pipeline.run import RunResult
 from xar_pipeline.run.results import results_header, write_results
@@ -43,6 +44,7 @@ from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.studies.petrobot import report
 from xar_pipeline.studies.petrobot.explain import (
+    PetVocabulary,
     Task,
     Trained,
     acting_states,
@@ -100,9 +102,18 @@ def survival_task(manifest: SurvivalManifest) -> Task:
     mdp = manifest.env.mdp()
     return Task(mdp, survival_state_label, acting_states(mdp), lambda s: s[0] == CHARGING,
                 lambda s: np.ones(len(SURVIVAL_ACTIONS), bool), manifest.agent.gamma,
+                SurvivalVocabulary(SURVIVAL_ACTIONS, "keeping me alive"),
                 situation=lambda s, whose: battery_situation(s[1], s[0] == CHARGING, whose),
-                goal="keeping me alive", unit="points of reward",
-                why=lambda chosen, *said: survival_why(*said, rewarded=chosen == PLAY))
+                unit="points of reward")
+
+
+class SurvivalVocabulary(PetVocabulary):
+    """The survival MDP's "why?": by the chances of keeping alive, else by the reward
+    (:func:`~xar_pipeline.present.verbal.survival_why`; only playing earns one)."""
+
+    def because(self, chosen: Option, other: Option, where: str) -> str:
+        return survival_why(chosen.words, other.words, where, chosen.p, other.p,
+                            rewarded=chosen.name == SURVIVAL_ACTIONS[PLAY])
 
 
 # -- 1-2. training and evaluation --------------------------------------------------------------
