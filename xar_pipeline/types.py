@@ -105,6 +105,24 @@ class ActionConcept:
 
 
 @dataclass(frozen=True)
+class MonteCarloCheck:
+    """An importance estimated by rollouts in the real environment, with its 95% interval."""
+
+    importance: float
+    low: float
+    high: float
+    rollouts: int
+
+    def to_dict(self) -> dict:
+        return {"importance": self.importance, "low": self.low, "high": self.high,
+                "rollouts": self.rollouts}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "MonteCarloCheck":
+        return cls(data["importance"], data["low"], data["high"], data["rollouts"])
+
+
+@dataclass(frozen=True)
 class Scene:
     """One step of the agent's plan from the query state to the target state, with what the
     importance stage found about it.
@@ -126,7 +144,7 @@ class Scene:
     importance_replan: float
     measure: str
     best_reward: float | None
-    monte_carlo: dict | None = None
+    monte_carlo: MonteCarloCheck | None = None  # a check of the policy measure
 
     def to_dict(self) -> dict:
         return {"step": self.step, "state": list(self.transition.state),
@@ -137,7 +155,7 @@ class Scene:
                 "importance_replan": self.importance_replan, "measure": self.measure,
                 "best_reward": self.best_reward,
                 "important": self.important, "baseline_importance": self.baseline_importance,
-                "monte_carlo": self.monte_carlo}
+                "monte_carlo": None if self.monte_carlo is None else self.monte_carlo.to_dict()}
 
     @classmethod
     def from_dict(cls, entry: dict) -> "Scene":
@@ -148,7 +166,8 @@ class Scene:
                    ActionConcept.from_dict(entry["concept"]), entry["importance"], entry["important"],
                    entry["baseline_importance"], entry["importance_policy"],
                    entry["importance_replan"], entry["measure"], entry["best_reward"],
-                   entry["monte_carlo"])
+                   None if entry["monte_carlo"] is None
+                   else MonteCarloCheck.from_dict(entry["monte_carlo"]))
 
 
 @dataclass(frozen=True)

@@ -35,7 +35,7 @@ from xar_pipeline.importance.replan import (
     optimal_expected_reward,
     replan_importance,
 )
-from xar_pipeline.types import Policy, Scene, State, Transition, WorldModel
+from xar_pipeline.types import MonteCarloCheck, Policy, Scene, State, Transition, WorldModel
 from xar_pipeline.world_model.enumerate import Dynamics
 
 
@@ -205,16 +205,15 @@ class _RolloutImportance:
         return cls(make_env, dynamics, policy, start, n_rollouts, allowed)
 
     def of_blocking(self, realizes: Callable[[State, State], bool],
-                    rng: np.random.Generator) -> dict[str, float | int]:
-        """The importance with its 95% interval, ``{importance, low, high, rollouts}``."""
+                    rng: np.random.Generator) -> MonteCarloCheck:
+        """The importance with its 95% interval."""
         blocked = monte_carlo_expected_reward(self.make_env, self.policy, self.dynamics,
                                               self.start, 1, self.n_rollouts,
                                               int(rng.integers(2**31)), realizes)
         # independent samples: the half-widths add in quadrature
         half = np.hypot(self.allowed.high - self.allowed.mean, blocked.high - blocked.mean)
         diff = self.allowed.mean - blocked.mean
-        return {"importance": diff, "low": diff - half, "high": diff + half,
-                "rollouts": self.n_rollouts}
+        return MonteCarloCheck(diff, diff - half, diff + half, self.n_rollouts)
 
 
 def step_feature_importance(policy: Policy, view: SubjectiveView, features: np.ndarray,

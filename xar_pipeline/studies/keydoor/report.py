@@ -60,7 +60,7 @@ def scene_table(scenes: Sequence[Scene]) -> list[str]:
     rows = [(s.step, s.transition.action, s.concept.name, float(s.importance_policy),
              float(s.importance_replan),
              "" if not s.monte_carlo else
-             f"{s.monte_carlo['low']:.3f} .. {s.monte_carlo['high']:.3f}",
+             f"{s.monte_carlo.low:.3f} .. {s.monte_carlo.high:.3f}",
              float(s.baseline_importance), "yes" if s.important else "")
             for s in scenes]
     note = ("* marks the measure that decides “important”: blocking the scene's concept costs "
