@@ -150,6 +150,7 @@ class Scene:
         return {"step": self.step, "state": list(self.transition.state),
                 "action": self.transition.action,
                 "next_state": list(self.transition.next_state),
+                "reward": self.transition.reward, "terminated": self.transition.terminated,
                 "concept": self.concept.to_dict(), "importance": self.importance,
                 "importance_policy": self.importance_policy,
                 "importance_replan": self.importance_replan, "measure": self.measure,
@@ -159,10 +160,10 @@ class Scene:
 
     @classmethod
     def from_dict(cls, entry: dict) -> "Scene":
-        """The scene :meth:`to_dict` wrote (as ``results.json`` holds it). Its transition's
-        reward and end are not written: read back, they are 0 and False."""
+        """The scene :meth:`to_dict` wrote (as ``results.json`` holds it)."""
         return cls(entry["step"], Transition(tuple(entry["state"]), entry["action"],
-                                             tuple(entry["next_state"]), 0.0, False),
+                                             tuple(entry["next_state"]), entry["reward"],
+                                             entry["terminated"]),
                    ActionConcept.from_dict(entry["concept"]), entry["importance"], entry["important"],
                    entry["baseline_importance"], entry["importance_policy"],
                    entry["importance_replan"], entry["measure"], entry["best_reward"],

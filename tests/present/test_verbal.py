@@ -59,3 +59,19 @@ def test_the_whole_plan_names_the_door_and_the_goal():
     assert explain_choice(choices["all"], rest, ROOM, LOCATIONS) == (
         "After going straight south, I am going to pick up the key at location B, open the "
         "door at (3,2), and reach the goal at (5,5).")
+
+
+def test_scenes_read_back_from_results_json_still_reach_the_goal():
+    """The step onto the goal ends the episode; results.json keeps that (and the reward), so
+    a sentence built from scenes read back says "reach the goal" as the live run does."""
+    from xar_pipeline.types import Scene
+
+    goal_step = scene(2, (5, 4, 1, 1, 1), "forward", (5, 5, 1, 1, 1), "reach the goal",
+                      [("goal_ahead", 1, 0), ("goal_right", 0, 0)], True)
+    before = scene(1, (5, 3, 1, 1, 1), "forward", (5, 4, 1, 1, 1), "move toward the goal",
+                   [("goal_ahead", 2, 1), ("goal_right", 0, 0)], False)
+    read_back = [Scene.from_dict(s.to_dict()) for s in (before, goal_step)]
+    assert read_back == [before, goal_step] and read_back[1].transition.terminated
+    choices = choose_scenes(read_back, model_view(ROOM), model_view(ROOM), None, seed=0)
+    assert explain_choice(choices["all"], read_back, ROOM, LOCATIONS) == (
+        "I am going to go straight south and reach the goal at (5,5).")
