@@ -28,6 +28,7 @@ from xar_pipeline.studies.petrobot.preferences import (
     favourite_sequence,
     user_sessions,
 )
+from xar_pipeline.studies.petrobot.results import PreferenceResults, SurvivalResults
 from xar_pipeline.studies.petrobot.survival import SurvivalVocabulary
 from xar_pipeline.world_model import load_world_model
 
@@ -209,6 +210,22 @@ def test_same_manifest_same_results(tmp_path, preferences):
                      for name in ("first", "second"))
     assert without_timings(first.results) == without_timings(
         json.loads((tmp_path / "second" / "results.json").read_text()))
+
+
+def test_results_json_reads_back_into_the_types_that_wrote_it(survival, preferences):
+    """from_dict(results.json).to_dict() is results.json again, key order included, and the
+    typed values carry what the report reads."""
+    for cls, results in ((SurvivalResults, without_timings(survival.results)),
+                         (PreferenceResults, preferences[1])):
+        body = {k: v for k, v in results.items()
+                if k not in ("xar_version", "seed", "manifest", "versions", "timings")}
+        typed = cls.from_dict(body)
+        assert json.dumps(typed.to_dict()) == json.dumps(body)
+    survival_typed = SurvivalResults.from_dict(survival.results)
+    assert survival_typed.matches_paper and survival_typed.training.episodes == 2000
+    assert survival_typed.explanations[0].state == "P9"
+    users = PreferenceResults.from_dict(preferences[1]).users
+    assert users["A"].sessions[-1].name == "exploiting"
 
 
 def test_bad_manifests_get_one_line(tmp_path):

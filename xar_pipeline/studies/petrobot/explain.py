@@ -43,6 +43,7 @@ from xar_pipeline.present.verbal import (
     why_not_counterfactual,
     why_not_technical,
 )
+from xar_pipeline.studies.petrobot.results import Explanation, Tables
 from xar_pipeline.types import State, WorldModel
 from xar_pipeline.world_model import build_world_model, enumerate_world_model, save_world_models
 
@@ -215,13 +216,13 @@ def action_importance(task: Task, agent: TabularAgent, ideal: WorldModel) -> np.
 # -- 5. explanations ---------------------------------------------------------------------------
 
 def explain_states(task: Task, trained: Trained, success: dict[str, np.ndarray],
-                   importance: np.ndarray) -> list[dict]:
+                   importance: np.ndarray) -> tuple[Explanation, ...]:
     """:func:`explain_state` of every state the robot acts in, in table order."""
-    return [explain_state(task, trained, success, importance, s) for s in task.acted]
+    return tuple(explain_state(task, trained, success, importance, s) for s in task.acted)
 
 
 def explain_state(task: Task, trained: Trained, success: dict[str, np.ndarray],
-                  importance: np.ndarray, state: State) -> dict:
+                  importance: np.ndarray, state: State) -> Explanation:
     """Why the robot chose its action in ``state``, and why not its best alternative
     (:func:`~xar_pipeline.present.tabular.explain` in the task's vocabulary, on the probability
     of success on the learned world model), with the values the answers cite and what losing
@@ -234,16 +235,15 @@ def explain_state(task: Task, trained: Trained, success: dict[str, np.ndarray],
                               asked_where=task.situation(state, "your"))
     chosen, other = names.index(answers.action), names.index(answers.other)
     p, cost = success[SAID][s], importance[s, chosen]
-    return {"state": task.label(state), "action": answers.action, "other": answers.other,
-            "question": answers.question, "why_not_question": answers.why_not_question,
-            "p_success": {names[a]: _number(p[a]) for a in (chosen, other)},
-            "q_values": {names[a]: float(known.q[a]) for a in (chosen, other)},
-            "importance": _number(cost), "technical": answers.technical,
-            "why_not_technical": answers.why_not_technical,
-            "why": answers.why_untried or answers.why[SAID],
-            "why_not": answers.why_not_untried or answers.why_not[SAID],
-            "cost": (blocking_cost(task.vocabulary.words[answers.action], situation, cost,
-                                   task.unit) if np.isfinite(cost) else None)}
+    return Explanation(
+        task.label(state), answers.action, answers.other, answers.question,
+        answers.why_not_question, {names[a]: _number(p[a]) for a in (chosen, other)},
+        {names[a]: float(known.q[a]) for a in (chosen, other)}, _number(cost),
+        answers.technical, answers.why_not_technical,
+        answers.why_untried or answers.why[SAID],
+        answers.why_not_untried or answers.why_not[SAID],
+        (blocking_cost(task.vocabulary.words[answers.action], situation, cost, task.unit)
+         if np.isfinite(cost) else None))
 
 
 # -- results.json entries ----------------------------------------------------------------------
@@ -260,7 +260,7 @@ def visited_q(trained: Trained) -> np.ndarray:
 
 
 def state_action_tables(task: Task, q: np.ndarray, success: dict[str, np.ndarray],
-                        importance: np.ndarray) -> dict:
+                        importance: np.ndarray) -> Tables:
     """The ``q_values``, ``success`` (by method) and ``importance`` entries, each
     ``{state name: {action: value}}`` over the states the robot acts in
     (:func:`~xar_pipeline.present.tabular.labelled_table`); None where the value is undefined
@@ -268,8 +268,7 @@ def state_action_tables(task: Task, q: np.ndarray, success: dict[str, np.ndarray
     def table(values: np.ndarray) -> dict:
         return tabular.labelled_table(values, task.rows, task.mdp.action_names)
 
-    return {"q_values": table(q), "success": {m: table(success[m]) for m in SUCCESS_METHODS},
-            "importance": table(importance)}
+    return Tables(table(q), {m: table(success[m]) for m in SUCCESS_METHODS}, table(importance))
 
 
 def _number(value: float) -> float | None:

@@ -61,6 +61,7 @@ from xar_pipeline.studies.petrobot.explain import (
     world_models,
 )
 from xar_pipeline.studies.petrobot.manifest import PreferenceManifest
+from xar_pipeline.studies.petrobot.results import PreferenceResults, Session, UserResult
 from xar_pipeline.types import State
 
 #: Each user's seeds, in the order they derive from the root seed and the user's name.
@@ -78,25 +79,25 @@ def run_preferences(manifest: PreferenceManifest, out: Path, log=print) -> RunRe
     for user in manifest.users:
         users[user.name], user_sections = learn_user(manifest, user, out, timings)
         sections += user_sections
-    body = pooled_entries(users, out)
+    results = pooled_results(users, out)
     sections = report.preference_overview(
-        manifest, body, out / body["figures"]["episode_lengths"]) + sections
-    header = results_header(manifest, timings)
+        manifest, results, out / results.episode_length_figure) + sections
+    header, body = results_header(manifest, timings), results.to_dict()
     write_results(out, header, body)
     write_report(out / "report.html", f"{manifest.name}: what each user likes", sections)
-    return RunResult(out, {**header, **body}, summary(body))
+    return RunResult(out, {**header, **body}, summary(results))
 
 
 def learn_user(manifest: PreferenceManifest, user: SimulatedUser, out: Path, timings: Timings
-               ) -> tuple[dict, list[Section]]:
-    """Stages 1-6 for one user: their ``users.<name>`` entry and their report sections."""
+               ) -> tuple[UserResult, list[Section]]:
+    """Stages 1-6 for one user: their result and their report sections."""
     # One set of seeds per user name, so that a user's result does not depend on the others.
     seeds = Seeds(manifest.seed, SEEDS, prefix=(zlib.crc32(user.name.encode()),))
     task = preference_task(user, manifest.agent.gamma)
     with timings.stage("train"):
         trained, sessions = user_sessions(manifest, task.mdp, seeds["agent"], seeds["env"])
     visited, loop_to, decided = favourite_sequence(trained.agent)
-    learnt_sequence = [BEHAVIOURS[running(s)] for s in visited[1:]]
+    learnt_sequence = tuple(BEHAVIOURS[running(s)] for s in visited[1:])
     with timings.stage("world_models"):
         models = world_models(task, trained.experience, out, f"preferences_{user.name}",
                               POSITIONS, **DRAWING)
@@ -108,16 +109,14 @@ def learn_user(manifest: PreferenceManifest, user: SimulatedUser, out: Path, tim
         explanations = explain_states(task, trained, success, importance)
         q = visited_q(trained)
         figure = report.user_q_figure(user, q, visited, loop_to, out)
-        entry = {"favourite": list(user.favourite), "dislikes": list(user.dislikes),
-                 "learnt_sequence": learnt_sequence, "decided": decided,
-                 "recovered": (decided and learnt_sequence == list(user.favourite)
-                               and loop_to == 1),
-                 "greedy_actions": greedy_actions(task, trained.agent), "sessions": sessions,
-                 **state_action_tables(task, q, success, importance),
-                 "world_models": models.entry, "explanations": explanations,
-                 "figures": {"q_values": str(figure.relative_to(out))}}
-        sections = report.user_sections(user, entry, figure, out)
-    return entry, sections
+        result = UserResult(
+            tuple(user.favourite), tuple(user.dislikes), learnt_sequence, decided,
+            decided and learnt_sequence == tuple(user.favourite) and loop_to == 1,
+            greedy_actions(task, trained.agent), tuple(map(Session.from_dict, sessions)),
+            state_action_tables(task, q, success, importance), models.entry, explanations,
+            str(figure.relative_to(out)))
+        sections = report.user_sections(user, result, figure, out)
+    return result, sections
 
 
 def preference_task(user: SimulatedUser, gamma: float) -> Task:
@@ -146,7 +145,8 @@ def user_sessions(manifest: PreferenceManifest, mdp: Preferences, agent_seed: in
                   env_seed: int) -> tuple[Trained, list[dict]]:
     """The learning sessions (semi-random, learning) and the exploiting one (softmax at the
     exploit temperature, not learning), each until the user's time is up. Returns what
-    training left and every session's ``sessions`` entry."""
+    training left and every session's ``sessions`` entry (dicts, as
+    benchmarks/aibo_preferences.py reads them; :meth:`Session.from_dict` types them)."""
     cfg = manifest.agent
     env = PreferenceEnv(mdp, session_seconds=60.0 * manifest.env.session_minutes,
                         ignored_seconds=manifest.env.ignored_seconds)
@@ -197,34 +197,18 @@ def favourite_sequence(agent: TabularAgent) -> tuple[list[State], int, bool]:
 
 # -- all users: Fig. 5 and the pooled policy ---------------------------------------------------
 
-def pooled_entries(users: dict[str, dict], out: Path) -> dict:
-    """``policy`` (the contract's keys: the exploiting sessions, pooled over users), ``users``
-    and Fig. 5, drawn."""
-    lengths = {name: [s["episode_lengths"] for s in u["sessions"]] for name, u in users.items()}
-    session_names = [s["name"] for s in next(iter(users.values()))["sessions"]]
+def pooled_results(users: dict[str, UserResult], out: Path) -> PreferenceResults:
+    """Every user's result, with Fig. 5 drawn."""
+    lengths = {name: [list(s.episode_lengths) for s in u.sessions] for name, u in users.items()}
+    session_names = [s.name for s in next(iter(users.values())).sessions]
     figure = report.episode_length_figure(lengths, session_names, out)
-    learning = [x for per_user in lengths.values() for s in per_user[:-1] for x in s]
-    exploiting = [x for per_user in lengths.values() for x in per_user[-1]]
-    exploit_sessions = [u["sessions"][-1] for u in users.values()]
-    return {
-        "policy": {
-            "success_rate": (sum(s["liked"] for s in exploit_sessions)
-                             / sum(s["behaviours"] for s in exploit_sessions)),
-            "mean_return": float(np.mean(exploiting)), "n_episodes": len(exploiting),
-            "greedy_actions": {name: u["greedy_actions"] for name, u in users.items()},
-            "learning_mean_episode_length": float(np.mean(learning)),
-            "exploiting_mean_episode_length": float(np.mean(exploiting)),
-            "all_recovered": all(u["recovered"] for u in users.values())},
-        "users": users,
-        "figures": {"episode_lengths": str(figure.relative_to(out))},
-    }
+    return PreferenceResults(users, str(figure.relative_to(out)))
 
 
-def summary(results: dict) -> tuple[str, ...]:
+def summary(results: PreferenceResults) -> tuple[str, ...]:
     """The lines for the terminal: each user's learnt sequence, the mean episode lengths."""
-    policy = results["policy"]
-    return tuple(f"user {name}: learnt {' -> '.join(u['learnt_sequence'])} "
-                 f"({'recovered' if u['recovered'] else 'not'} the favourite "
-                 f"{' -> '.join(u['favourite'])})" for name, u in results["users"].items()) + (
-        f"mean episode length: learning {policy['learning_mean_episode_length']:.0f} s, "
-        f"exploiting {policy['exploiting_mean_episode_length']:.0f} s",)
+    return tuple(f"user {name}: learnt {' -> '.join(u.learnt_sequence)} "
+                 f"({'recovered' if u.recovered else 'not'} the favourite "
+                 f"{' -> '.join(u.favourite)})" for name, u in results.users.items()) + (
+        f"mean episode length: learning {results.learning_mean_episode_length:.0f} s, "
+        f"exploiting {results.exploiting_mean_episode_length:.0f} s",)

@@ -1,5 +1,5 @@
 """The pet robot's figures (the paper's Fig. 2, 5 and 6) and the sections of its report.html,
-from the runners' ``results.json`` entries."""
+from the runners' typed results (:mod:`~xar_pipeline.studies.petrobot.results`)."""
 
 from __future__ import annotations
 
@@ -24,6 +24,13 @@ from xar_pipeline.present import report
 from xar_pipeline.present.plots import episode_length_bars, q_value_bars, q_value_lines
 from xar_pipeline.studies.petrobot.explain import SUCCESS_METHODS
 from xar_pipeline.studies.petrobot.manifest import PreferenceManifest, SurvivalManifest
+from xar_pipeline.studies.petrobot.results import (
+    Explanation,
+    PreferenceResults,
+    SurvivalResults,
+    Tables,
+    UserResult,
+)
 from xar_pipeline.types import State
 
 # -- figures -----------------------------------------------------------------------------------
@@ -58,16 +65,17 @@ def episode_length_figure(lengths: dict[str, list[list[float]]], session_names: 
 
 # -- survival ----------------------------------------------------------------------------------
 
-def survival_sections(manifest: SurvivalManifest, results: dict, figure: Path, out: Path
+def survival_sections(manifest: SurvivalManifest, results: SurvivalResults, figure: Path,
+                      out: Path
                       ) -> list[report.Section]:
     """The survival report: the MDP and training, Fig. 2 with the learnt table beside the
     paper's, the answers, P_s and importance, the world models."""
     cfg = manifest.agent
     rows = []
     for level in map(str, range(FULL, -1, -1)):
-        q = results["q_values"][f"P{level}"]
-        rows.append([f"P{level}", results["survival_table"][level],
-                     results["paper_survival_table"][level], q["play"], q["charge"]])
+        q = results.tables.q_values[f"P{level}"]
+        rows.append([f"P{level}", results.survival_table[level],
+                     results.paper_survival_table[level], q["play"], q["charge"]])
     return [
         report.Section("The survival MDP", [report.paragraph(survival_setting(manifest,
                                                                               results))]),
@@ -77,10 +85,10 @@ def survival_sections(manifest: SurvivalManifest, results: dict, figure: Path, o
                          width=900),
             report.paragraph("The paper's finding: play from 9 to 4, charge from 3 to 1, and "
                              "play at 0, where the charger cannot be reached in time. "
-                             + ("Reproduced." if results["matches_paper"] else "Not reproduced "
+                             + ("Reproduced." if results.matches_paper else "Not reproduced "
                                 "by this run.")),
             report.table(["state", "learnt", "paper", "Q(play)", "Q(charge)"], rows, digits=1)]),
-        explanation_section(results["explanations"]),
+        explanation_section(results.explanations),
         report.Section("Probability of success and importance", [
             report.paragraph("P_s: the chance of making it back to the charger alive. Memory- "
                              "and learning-based: of the policy that explored (T = "
@@ -88,14 +96,16 @@ def survival_sections(manifest: SurvivalManifest, results: dict, figure: Path, o
                              "policy, exact on the learned / ideal world model. Importance: "
                              "discounted reward lost when the action is removed in that state."),
             report.table(["state", "action", "P_s memory", "P_s learning", "P_s learned model",
-                          "P_s ideal model", "importance"], success_rows(results))]),
-        world_model_section("World models (Fig. 1)", results["world_models"], out, width=520),
+                          "P_s ideal model", "importance"],
+                         success_rows(results.explanations, results.tables))]),
+        world_model_section("World models (Fig. 1)", results.world_models, out, width=520),
     ]
 
 
-def survival_setting(manifest: SurvivalManifest, results: dict) -> str:
+def survival_setting(manifest: SurvivalManifest, results: SurvivalResults) -> str:
     """The survival MDP, its training and the acting policy's survival, in one paragraph."""
-    env, cfg, policy = manifest.env, manifest.agent, results["policy"]
+    env, cfg = manifest.env, manifest.agent
+    training, evaluation = results.training, results.evaluation
     return (
         f"States: playing or charging, battery 9..0, and dead. A game drops the battery by "
         f"0, 1, 2, ... levels with probabilities {list(env.play_drain)} and earns "
@@ -104,24 +114,23 @@ def survival_setting(manifest: SurvivalManifest, results: dict) -> str:
         f"Q-learning, Boltzmann T = {cfg.temperature:g}, alpha {cfg.alpha:g}"
         + "".join(f", then {a:g} from episode {e}" for e, a in cfg.alpha_schedule)
         + f", gamma {cfg.gamma:g}, {cfg.episodes} episodes from P9 until death "
-        f"({policy['training']['steps']} steps; {policy['training']['truncated_episodes']} "
+        f"({training.steps} steps; {training.truncated_episodes} "
         f"truncated at {env.max_steps}). Acting on what it learnt (softmax at "
         f"T = {cfg.exploit_temperature:g}), the robot was alive after {env.max_steps} steps "
-        f"in {policy['success_rate']:.0%} of {policy['n_episodes']} episodes.")
+        f"in {evaluation.success_rate:.0%} of {evaluation.n_episodes} episodes.")
 
 
 # -- preferences -------------------------------------------------------------------------------
 
-def preference_overview(manifest: PreferenceManifest, results: dict, figure: Path
+def preference_overview(manifest: PreferenceManifest, results: PreferenceResults, figure: Path
                         ) -> list[report.Section]:
     """The head of the preferences report: the MDP and sessions, Fig. 5 and every user's
     favourite beside the learnt sequence."""
-    env, cfg, policy = manifest.env, manifest.agent, results["policy"]
-    rows = [[name, " -> ".join(u["favourite"]), " -> ".join(u["learnt_sequence"]),
-             "yes" if u["recovered"] else "no",
-             *(s["mean_episode_length"] for s in u["sessions"])]
-            for name, u in results["users"].items()]
-    session_names = [s["name"] for s in next(iter(results["users"].values()))["sessions"]]
+    env, cfg = manifest.env, manifest.agent
+    rows = [[name, " -> ".join(u.favourite), " -> ".join(u.learnt_sequence),
+             "yes" if u.recovered else "no", *(s.mean_episode_length for s in u.sessions)]
+            for name, u in results.users.items()]
+    session_names = [s.name for s in next(iter(results.users.values())).sessions]
     return [
         report.Section("The preferences MDP", [report.paragraph(
             f"Three behaviours (follow the ball, shake the paw, turn to sound), never the one "
@@ -134,14 +143,14 @@ def preference_overview(manifest: PreferenceManifest, results: dict, figure: Pat
         report.Section("Episode length per session (Fig. 5)", [
             report.strip([(figure, "mean and standard error; dots: episodes")], width=640),
             report.paragraph(
-                f"Mean episode length: learning {policy['learning_mean_episode_length']:.0f} s, "
-                f"exploiting {policy['exploiting_mean_episode_length']:.0f} s."),
+                f"Mean episode length: learning {results.learning_mean_episode_length:.0f} s, "
+                f"exploiting {results.exploiting_mean_episode_length:.0f} s."),
             report.table(["user", "favourite", "learnt", "recovered",
                           *(f"mean length, {n} (s)" for n in session_names)], rows, digits=0)]),
     ]
 
 
-def user_sections(user: SimulatedUser, result: dict, figure: Path, out: Path
+def user_sections(user: SimulatedUser, result: UserResult, figure: Path, out: Path
                   ) -> list[report.Section]:
     """One user's part of the preferences report: Fig. 6, the answers, P_s and importance
     (allowed behaviours only), the world models."""
@@ -151,43 +160,45 @@ def user_sections(user: SimulatedUser, result: dict, figure: Path, out: Path
                          width=760),
             report.paragraph(f"Favourite {' -> '.join(user.favourite)}"
                              + (f", dislikes {', '.join(user.dislikes)}" if user.dislikes else "")
-                             + f"; learnt {' -> '.join(result['learnt_sequence'])}.")]),
-        explanation_section(result["explanations"], level=3),
+                             + f"; learnt {' -> '.join(result.learnt_sequence)}.")]),
+        explanation_section(result.explanations, level=3),
         report.Section("Probability of being stroked and importance", [report.table(
             ["state", "behaviour", "P_s memory", "P_s learning", "P_s learned model",
-             "P_s ideal model", "importance (s)"], success_rows(result, allowed_only=True))],
-            level=3),
-        world_model_section("World models (Fig. 3)", result["world_models"], out, width=520,
+             "P_s ideal model", "importance (s)"],
+            success_rows(result.explanations, result.tables, allowed_only=True))], level=3),
+        world_model_section("World models (Fig. 3)", result.world_models, out, width=520,
                             level=3),
     ]
 
 
 # -- shared ------------------------------------------------------------------------------------
 
-def success_rows(result: dict, allowed_only: bool = False) -> list[list]:
+def success_rows(explanations: Sequence[Explanation], tables: Tables,
+                 allowed_only: bool = False) -> list[list]:
     """A row per state explained and action: the state, the action, P_s by every method and
     the importance; with ``allowed_only``, not the actions not allowed in the state."""
     rows = []
-    for item in result["explanations"]:
-        s = item["state"]
-        for action in result["success"]["ideal_model"][s]:
-            if allowed_only and result["success"]["ideal_model"][s][action] is None:
+    for item in explanations:
+        s = item.state
+        for action, ideal in tables.success["ideal_model"][s].items():
+            if allowed_only and ideal is None:
                 continue
-            rows.append([s, action, *(result["success"][m][s][action] for m in SUCCESS_METHODS),
-                         result["importance"][s][action]])
+            rows.append([s, action, *(tables.success[m][s][action] for m in SUCCESS_METHODS),
+                         tables.importance[s][action]])
     return rows
 
 
-def explanation_section(explanations: list[dict], level: int = 2) -> report.Section:
+def explanation_section(explanations: Sequence[Explanation], level: int = 2
+                        ) -> report.Section:
     """The questions and their answers: why (with the technical answer and the cost of
     losing the action), then why not."""
     rows = []
     for item in explanations:
-        rows.append([item["question"], item["why"]])
-        rows.append(["", item["technical"]])
-        if item["cost"]:
-            rows.append(["", item["cost"]])
-        rows.append([item["why_not_question"], item["why_not"]])
+        rows.append([item.question, item.why])
+        rows.append(["", item.technical])
+        if item.cost:
+            rows.append(["", item.cost])
+        rows.append([item.why_not_question, item.why_not])
     return report.Section("Why? and why not?", [report.table(["question", "answer"], rows)],
                           level=level)
 

@@ -58,6 +58,13 @@ from xar_pipeline.studies.petrobot.explain import (
     world_models,
 )
 from xar_pipeline.studies.petrobot.manifest import SurvivalManifest
+from xar_pipeline.studies.petrobot.results import (
+    Explanation,
+    SurvivalEvaluation,
+    SurvivalResults,
+    Tables,
+    Training,
+)
 from xar_pipeline.types import State
 
 #: The run's seeds, in the order they derive from the root seed.
@@ -86,15 +93,14 @@ def run_survival(manifest: SurvivalManifest, out: Path, log=print) -> RunResult:
         explanations = explain_states(task, trained, success, importance)
         q = visited_q(trained)
         figure = report.survival_q_figure(task.mdp, q, manifest.agent.episodes, out)
-        body = {**policy_entries(task, trained, training, evaluation),
-                **state_action_tables(task, q, success, importance),
-                "world_models": models.entry, "explanations": explanations,
-                "figures": {"q_values": str(figure.relative_to(out))}}
-        sections = report.survival_sections(manifest, body, figure, out)
-    header = results_header(manifest, timings)
+        results = survival_results(task, trained, Training.from_dict(training), evaluation,
+                                   state_action_tables(task, q, success, importance),
+                                   models.entry, explanations, str(figure.relative_to(out)))
+        sections = report.survival_sections(manifest, results, figure, out)
+    header, body = results_header(manifest, timings), results.to_dict()
     write_results(out, header, body)
     write_report(out / "report.html", f"{manifest.name}: when to charge", sections)
-    return RunResult(out, {**header, **body}, summary(manifest, body))
+    return RunResult(out, {**header, **body}, summary(manifest, results))
 
 
 def survival_task(manifest: SurvivalManifest) -> Task:
@@ -121,7 +127,8 @@ class SurvivalVocabulary(PetVocabulary):
 def train(manifest: SurvivalManifest, agent_seed: int, env_seed: int) -> tuple[Trained, dict]:
     """``agent.episodes`` episodes from P9, alpha lowered on the schedule; the estimators see
     a battery cycle end when the robot reaches the charger alive (success) or dies. Returns
-    what training left, at the acting temperature, and its ``policy.training`` entry."""
+    what training left, at the acting temperature, and its ``policy.training`` entry (a dict,
+    as benchmarks/aibo_survival.py reads it; :meth:`Training.from_dict` types it)."""
     mdp, cfg = manifest.env.mdp(), manifest.agent
     env = SurvivalEnv(mdp, max_steps=manifest.env.max_steps)
     trained = Trained.start(TabularAgent(mdp.n_states, len(SURVIVAL_ACTIONS), cfg, agent_seed),
@@ -140,7 +147,8 @@ def train(manifest: SurvivalManifest, agent_seed: int, env_seed: int) -> tuple[T
                      "mean_episode_length": steps / cfg.episodes}
 
 
-def evaluate(manifest: SurvivalManifest, agent: TabularAgent, seed: int) -> dict:
+def evaluate(manifest: SurvivalManifest, agent: TabularAgent, seed: int
+             ) -> SurvivalEvaluation:
     """The acting policy without learning: the share of episodes alive at ``max_steps``."""
     env = SurvivalEnv(manifest.env.mdp(), max_steps=manifest.env.max_steps)
     lengths, returns = [], []
@@ -149,9 +157,8 @@ def evaluate(manifest: SurvivalManifest, agent: TabularAgent, seed: int) -> dict
         lengths.append(len(transitions))
         returns.append(sum(t.reward for t in transitions))
     alive = sum(n >= manifest.env.max_steps for n in lengths)
-    return {"success_rate": alive / len(lengths), "mean_return": float(np.mean(returns)),
-            "n_episodes": len(lengths), "mean_steps_alive": float(np.mean(lengths)),
-            "max_steps": manifest.env.max_steps}
+    return SurvivalEvaluation(alive / len(lengths), float(np.mean(returns)), len(lengths),
+                              float(np.mean(lengths)), manifest.env.max_steps)
 
 
 # -- 3. world models: where the states are drawn -----------------------------------------------
@@ -170,21 +177,22 @@ def survival_positions() -> dict[State, tuple[float, float]]:
 
 # -- 6. results --------------------------------------------------------------------------------
 
-def policy_entries(task: Task, trained: Trained, training: dict, evaluation: dict) -> dict:
-    """``policy`` (the evaluation, the greedy actions, the training) and the learnt survival
-    table (battery level -> action while playing) beside the paper's."""
+def survival_results(task: Task, trained: Trained, training: Training,
+                     evaluation: SurvivalEvaluation, tables: Tables, world_model_entry: dict,
+                     explanations: tuple[Explanation, ...], q_figure: str) -> SurvivalResults:
+    """The run's results: with the greedy actions and the learnt survival table (battery
+    level -> action while playing) beside the paper's."""
     greedy = greedy_actions(task, trained.agent)
     table = {str(b): greedy[survival_state_label((PLAYING, b))] for b in range(FULL, -1, -1)}
     paper = {str(b): a for b, a in PAPER_SURVIVAL_TABLE.items()}
-    return {"policy": {**evaluation, "greedy_actions": greedy, "training": training},
-            "survival_table": table, "paper_survival_table": paper,
-            "matches_paper": table == paper}
+    return SurvivalResults(evaluation, greedy, training, table, paper, tables,
+                           world_model_entry, explanations, q_figure)
 
 
-def summary(manifest: SurvivalManifest, results: dict) -> tuple[str, ...]:
+def summary(manifest: SurvivalManifest, results: SurvivalResults) -> tuple[str, ...]:
     """The lines for the terminal: the learnt table, and how often the robot stayed alive."""
-    policy = results["policy"]
-    return (f"survival table (battery 9..0): {' '.join(results['survival_table'].values())}; "
-            f"{'matches' if results['matches_paper'] else 'differs from'} the paper's",
+    evaluation = results.evaluation
+    return (f"survival table (battery 9..0): {' '.join(results.survival_table.values())}; "
+            f"{'matches' if results.matches_paper else 'differs from'} the paper's",
             f"alive after {manifest.env.max_steps} steps in "
-            f"{policy['success_rate']:.0%} of {policy['n_episodes']} episodes")
+            f"{evaluation.success_rate:.0%} of {evaluation.n_episodes} episodes")
