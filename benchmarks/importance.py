@@ -29,7 +29,8 @@ from xar_pipeline.importance.ate import (
 )
 from xar_pipeline.importance.concepts import shap_importance
 from xar_pipeline.run import parse_manifest
-from xar_pipeline.studies.keydoor.run import load_policy, make_env, scenario_rewards
+from xar_pipeline.studies.keydoor.training import load_policy, make_env
+from xar_pipeline.studies.keydoor.views import scenario_rewards
 from xar_pipeline.world_model import enumerate_world_model
 
 

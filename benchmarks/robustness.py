@@ -53,23 +53,37 @@ import torch
 
 from xar_pipeline._files import write_json
 from xar_pipeline.agents.evaluate import plan
-from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics, KeyDoorLayout, KeyDoorView
+from xar_pipeline.envs.keydoor import (
+    ACTION_NAMES,
+    KeyDoorDynamics,
+    KeyDoorLayout,
+    KeyDoorView,
+)
 from xar_pipeline.importance import ImportanceConfig, explain_plan
 from xar_pipeline.run import load_manifest
-from xar_pipeline.studies.keydoor.run import (
+from xar_pipeline.studies.keydoor.training import (
     EXPERIENCE_FILE,
     POLICY_FILE,
     TRAINING_MARKER,
     load_finished_training,
     load_policy,
     make_env,
-    scenario_rewards,
     split_layouts,
     train,
     training_fingerprint,
 )
-from xar_pipeline.user_model import FAMILIES, and_search, candidate_graphs, candidate_layouts
-from xar_pipeline.user_model.cav import concept_activation_vector, discriminating_queries, query_labels
+from xar_pipeline.studies.keydoor.views import scenario_rewards
+from xar_pipeline.user_model import (
+    FAMILIES,
+    and_search,
+    candidate_graphs,
+    candidate_layouts,
+)
+from xar_pipeline.user_model.cav import (
+    concept_activation_vector,
+    discriminating_queries,
+    query_labels,
+)
 from xar_pipeline.user_model.embed import WorldModelEmbedder
 from xar_pipeline.user_model.estimate import estimate_user_model, posterior_estimate
 from xar_pipeline.world_model import enumerate_world_model, save_experience

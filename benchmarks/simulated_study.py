@@ -19,7 +19,7 @@ from xar_pipeline.evaluation.analyze import text_table
 from xar_pipeline.evaluation.keydoor import study_scenario
 from xar_pipeline.evaluation.tables import table_1_rows, table_4_rows
 from xar_pipeline.studies.keydoor.results import ScenarioResult
-from xar_pipeline.studies.keydoor.run import model_view
+from xar_pipeline.studies.keydoor.views import model_view
 from xar_pipeline.world_model import load_world_model
 
 

@@ -17,7 +17,7 @@ import torch
 
 from xar_pipeline.agents import PPOAgent, evaluate_policy, make_vec_env
 from xar_pipeline.run import load_manifest
-from xar_pipeline.studies.keydoor.run import make_env, split_layouts
+from xar_pipeline.studies.keydoor.training import make_env, split_layouts
 
 TARGET = 0.95
 MODES = {"sampling": False, "greedy": True}  # mode -> evaluate_policy's deterministic

@@ -1,1 +1,1 @@
-"""The key/door study of Sakai, Nagai & Abe: manifest.py (its sections and checks), run.py (the runner, read top to bottom), report.py (its report sections)."""
+"""The key/door study of Sakai, Nagai & Abe: manifest.py (its sections and checks), run.py (the runner, read top to bottom), training.py (the split of rooms, PPO, the finished training a run folder keeps), views.py (the room as the stages see it), results.py (the typed results), report.py (its report sections)."""

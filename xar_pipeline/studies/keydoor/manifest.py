@@ -10,7 +10,12 @@ from xar_pipeline.envs.keydoor import OBSERVATION_MODES, KeyDoorLayout
 from xar_pipeline.errors import ManifestError, QueryError
 from xar_pipeline.evaluation import EvaluationConfig
 from xar_pipeline.importance import ImportanceConfig
-from xar_pipeline.user_model import FAMILIES, UserModelConfig, candidate_layouts, parse_query
+from xar_pipeline.user_model import (
+    FAMILIES,
+    UserModelConfig,
+    candidate_layouts,
+    parse_query,
+)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,164 @@
+"""The key/door study's training: the split of rooms into training and held-out ones, PPO
+training with experience recorded, and the finished training a run folder keeps
+(``policy.zip``, ``experience.npz``, ``training.json``) and a rerun reuses. The study's runner
+and the benchmarks use these; a policy is loaded as data (:meth:`PPOAgent.load`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+from tqdm import tqdm
+
+from xar_pipeline import __version__
+from xar_pipeline._files import write_json
+from xar_pipeline.agents import evaluate_policy
+from xar_pipeline.envs.keydoor import (
+    KeyDoorEnv,
+    KeyDoorLayout,
+    all_layouts,
+    keydoor_spaces,
+)
+from xar_pipeline.errors import ManifestError, RunFolderError
+from xar_pipeline.run.seeds import Seeds
+from xar_pipeline.studies.keydoor.manifest import Manifest
+from xar_pipeline.world_model import (
+    ExperienceRecorder,
+    load_experience,
+    merge_experience,
+    save_experience,
+)
+
+if TYPE_CHECKING:
+    from xar_pipeline.agents.ppo import PPOAgent
+
+POLICY_FILE = "policy.zip"
+EXPERIENCE_FILE = "experience.npz"
+TRAINING_MARKER = "training.json"  # written last: its presence means training finished
+
+
+
+def trained_agent(manifest: Manifest, train_layouts: list[KeyDoorLayout], out: Path,
+                  seeds: Seeds, log):
+    """The agent, its experience and its training log: the finished training in ``out`` when
+    it has the same settings, else a new one (saved, its marker written last)."""
+    fingerprint = training_fingerprint(manifest, train_layouts)
+    reused = load_finished_training(out, fingerprint, manifest)
+    if reused is not None:
+        log(f"reusing the finished training in {out / TRAINING_MARKER}")
+        return reused
+    # A marker of another training must not outlive this one, whatever stops it.
+    (out / TRAINING_MARKER).unlink(missing_ok=True)
+    agent, experience, training_log = train(manifest, train_layouts, seeds["train"],
+                                            seeds["check"])
+    agent.save(out / POLICY_FILE)
+    save_experience(experience, out / EXPERIENCE_FILE)
+    write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, **training_log})
+    return agent, experience, training_log
+
+
+def split_layouts(manifest: Manifest, forced_train: dict[str, KeyDoorLayout], seed: int
+                  ) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
+    """A seeded random split of the env's rooms into training and held-out ones; scenario
+    rooms (``forced_train``) are never held out."""
+    others = [l for l in all_layouts(manifest.env.size, manifest.env.n_keys)
+              if l.layout_id not in forced_train]
+    order = np.random.default_rng(seed).permutation(len(others))
+    n_held = max(1, round(manifest.env.holdout_fraction * len(others)))
+    held_ids = {others[i].layout_id for i in order[:n_held]}
+    held_out = [l for l in others if l.layout_id in held_ids]
+    train_layouts = [l for l in others if l.layout_id not in held_ids]
+    train_layouts += list(forced_train.values())
+    if not held_out or not train_layouts:
+        raise ManifestError(f"env: a {manifest.env.size}x{manifest.env.size} room with "
+                            f"{manifest.env.n_keys} key(s) has {len(others)} layouts besides the "
+                            "scenarios'; at least 2 are needed to train on some and hold one out")
+    return train_layouts, held_out
+
+
+def make_env(manifest: Manifest, layouts: list[KeyDoorLayout]) -> KeyDoorEnv:
+    return KeyDoorEnv(size=manifest.env.size, layouts=layouts,
+                      observation=manifest.env.observation, max_steps=manifest.env.max_steps)
+
+
+def training_fingerprint(manifest: Manifest, train_layouts: list[KeyDoorLayout]) -> str:
+    """What a finished training depends on; a rerun with the same fingerprint reuses it."""
+    training = {k: v for k, v in manifest.to_dict()["training"].items() if k != "eval_episodes"}
+    settings = {"xar_version": __version__, "env": manifest.to_dict()["env"],
+                "training": training, "seed": manifest.seed,
+                "layouts": [l.layout_id for l in train_layouts]}
+    return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
+
+
+def load_finished_training(out: Path, fingerprint: str, manifest: Manifest):
+    marker = out / TRAINING_MARKER
+    if not marker.is_file():
+        return None
+    try:
+        log = json.loads(marker.read_text())
+        if log["fingerprint"] != fingerprint:
+            return None
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
+        raise RunFolderError(f"{marker}: not a training marker written by xar; delete it to "
+                             "train again") from None
+    for name in (POLICY_FILE, EXPERIENCE_FILE):
+        if not (out / name).is_file():
+            raise RunFolderError(f"{out / name}: missing although {marker} says training "
+                                 "finished; delete the marker to train again")
+    return load_policy(manifest, out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
+
+
+def load_policy(manifest: Manifest, path: Path) -> PPOAgent:
+    """The saved policy of a training with the manifest's settings (its spaces are the env's)."""
+    from xar_pipeline.agents.ppo import PPOAgent  # torch: only key/door runs load it
+
+    return PPOAgent.load(path, *keydoor_spaces(manifest.env.size, manifest.env.observation))
+
+
+def train(manifest: Manifest, train_layouts: list[KeyDoorLayout], seed: int, check_seed: int):
+    """Train PPO on ``train_layouts`` until it succeeds often enough there, or the budget ends.
+
+    Returns the agent, the experience recorded in every env copy, and a log of the checks.
+    """
+    cfg = manifest.training
+    recorders: list[ExperienceRecorder] = []
+
+    def make_recorded_env(_: int) -> ExperienceRecorder:
+        recorders.append(ExperienceRecorder(make_env(manifest, train_layouts)))
+        return recorders[-1]
+
+    from xar_pipeline.agents.ppo import (  # torch: key/door runs only
+        PPOAgent,
+        make_vec_env,
+    )
+
+    agent = PPOAgent.create(make_vec_env(make_recorded_env, cfg.n_envs, seed), cfg, seed)
+    checks, started, seconds_checking = [], time.perf_counter(), 0.0
+
+    def on_step(timesteps: int) -> bool:
+        """Advance the bar; every ``check_every`` steps, check and maybe stop."""
+        nonlocal seconds_checking
+        bar.update(timesteps - bar.n)
+        if timesteps < (len(checks) + 1) * cfg.check_every:
+            return True
+        check_started = time.perf_counter()
+        # Greedy: a sampling policy reaches the goal long before it goes there directly.
+        check = evaluate_policy(agent, lambda: make_env(manifest, train_layouts),
+                                train_layouts, cfg.check_episodes, check_seed)
+        seconds_checking += time.perf_counter() - check_started
+        checks.append({"timesteps": timesteps, "success_rate": check.success_rate})
+        bar.set_postfix(success=f"{check.success_rate:.2f}")
+        return check.success_rate < cfg.stop_at_success
+
+    with tqdm(total=cfg.total_timesteps, desc="train PPO", unit="step", file=sys.stderr,
+              disable=None, mininterval=1.0) as bar:
+        agent.learn(cfg.total_timesteps, on_step)
+    log = {"timesteps": agent.timesteps, "checks": checks,
+           "seconds": time.perf_counter() - started, "seconds_checking": seconds_checking}
+    return agent, merge_experience(r.experience for r in recorders), log
