@@ -18,11 +18,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from xar_pipeline.present.conditions import CONDITIONS
+
 SOURCE = ("Sakai, Nagai & Abe, IEEE Access 2023, "
           "doi:10.1109/ACCESS.2023.3303193, §IV (seed 001)")
 N_PARTICIPANTS = 99
 N_PARTICIPANTS_VERBAL = 24
-CONDITIONS = ("wmimp", "imp", "compwm", "incompwm", "random", "all")
 SCENARIOS = (1, 2, 3, 4, 5, 6)
 
 
