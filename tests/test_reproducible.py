@@ -1,7 +1,7 @@
 """Same manifest, same results: whatever Python's hash seed, and from Python as from the CLI.
 
-Graph2Vec's embedding must not depend on ``PYTHONHASHSEED`` (``xar run`` used to re-execute
-itself with it fixed); run_experiment applies the run's process-wide settings itself.
+Graph2Vec's embedding must not depend on ``PYTHONHASHSEED``: neither ``xar run`` nor a Python
+caller fixes it. run_experiment applies the run's process-wide settings itself.
 """
 
 import json
