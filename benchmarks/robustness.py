@@ -8,8 +8,8 @@ on held-out rooms of several training seeds.
 Per seed the key/door agent is trained with exactly the training settings of
 ``experiments/paper.yaml`` but that root seed, on that seed's own split of the layouts (as
 ``xar run`` splits them). Each training is kept in ``CACHE/seed-<n>/`` (``policy.zip``,
-``experience.npz``, ``training.json``: the run folder ``xar run`` would reuse) and reused by
-later runs, also after a change of the package version when the training settings are the same.
+``experience.npz``, ``training.json``: written and reused exactly as ``xar run`` does it, by
+the study's ``trained_agent``) and reused by later runs with the same training settings.
 The first run trains what is missing: 1.5 to 5 minutes a seed on 2 cores. With the trainings
 cached, ``--quick`` takes about 30 s and the full run about 4 minutes (2 cores).
 
@@ -51,7 +51,6 @@ from typing import Callable, Sequence
 import numpy as np
 import torch
 
-from xar_pipeline._files import write_json
 from xar_pipeline.agents.evaluate import plan
 from xar_pipeline.envs.keydoor import (
     ACTION_NAMES,
@@ -61,16 +60,13 @@ from xar_pipeline.envs.keydoor import (
 )
 from xar_pipeline.importance import ImportanceConfig, explain_plan
 from xar_pipeline.run import load_manifest
+from xar_pipeline.run.seeds import Seeds
+from xar_pipeline.studies.keydoor.run import SEEDS
 from xar_pipeline.studies.keydoor.training import (
-    EXPERIENCE_FILE,
-    POLICY_FILE,
     TRAINING_MARKER,
-    load_finished_training,
-    load_policy,
     make_env,
     split_layouts,
-    train,
-    training_fingerprint,
+    trained_agent,
 )
 from xar_pipeline.studies.keydoor.views import scenario_rewards
 from xar_pipeline.user_model import (
@@ -86,7 +82,7 @@ from xar_pipeline.user_model.cav import (
 )
 from xar_pipeline.user_model.embed import WorldModelEmbedder
 from xar_pipeline.user_model.estimate import estimate_user_model, posterior_estimate
-from xar_pipeline.world_model import enumerate_world_model, save_experience
+from xar_pipeline.world_model import enumerate_world_model
 
 MANIFEST = Path("experiments/paper.yaml")
 FULL = {"seeds": [0, 1, 2, 3, 4], "rooms": 20, "queries": 2, "truths": 4}
@@ -111,43 +107,6 @@ def layout_split(manifest) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
     rooms always trained on)."""
     rooms = (manifest.layout(s).room for s in manifest.scenarios)
     return split_layouts(manifest, {room.layout_id: room for room in rooms}, manifest.seed)
-
-
-def training_seeds(manifest) -> tuple[int, int]:
-    """PPO's seed and its checks' seed, derived from the root seed as ``run_keydoor`` does."""
-    children = np.random.SeedSequence(manifest.seed).spawn(8)
-    return tuple(int(child.generate_state(1)[0]) for child in children[:2])
-
-
-def training_settings(manifest, train_layouts: list[KeyDoorLayout]) -> dict:
-    """What a training depends on, without the package version: a cached training stays
-    valid across code changes that leave these unchanged."""
-    plain = manifest.to_dict()
-    return {"env": plain["env"], "seed": manifest.seed,
-            "training": {k: v for k, v in plain["training"].items() if k != "eval_episodes"},
-            "layouts": [layout.layout_id for layout in train_layouts]}
-
-
-def trained_agent(manifest, train_layouts: list[KeyDoorLayout], folder: Path, log=print):
-    """The agent trained on ``train_layouts`` with the manifest's settings: from ``folder`` when
-    it holds that training (as a run folder ``xar run`` would reuse), else trained now."""
-    fingerprint = training_fingerprint(manifest, train_layouts)
-    reused = load_finished_training(folder, fingerprint, manifest)
-    if reused is not None:
-        return reused[0]
-    settings = training_settings(manifest, train_layouts)
-    marker = folder / TRAINING_MARKER
-    if marker.is_file() and json.loads(marker.read_text()).get("settings") == settings:
-        # the same training, written by another package version: its fingerprint differs
-        return load_policy(manifest, folder / POLICY_FILE)
-    log(f"seed {manifest.seed}: training into {folder} (a few minutes)")
-    folder.mkdir(parents=True, exist_ok=True)
-    marker.unlink(missing_ok=True)  # written last, as the runner does
-    agent, experience, training_log = train(manifest, train_layouts, *training_seeds(manifest))
-    agent.save(folder / POLICY_FILE)
-    save_experience(experience, folder / EXPERIENCE_FILE)
-    write_json(marker, {"fingerprint": fingerprint, "settings": settings, **training_log})
-    return agent
 
 
 def training_summary(folder: Path) -> dict:
@@ -438,7 +397,10 @@ def run_seed(seed: int, args, excluded: set[str], config: ImportanceConfig, log)
     manifest = seed_manifest(seed)
     train_layouts, held_out = layout_split(manifest)
     folder = args.cache / f"seed-{seed}"
-    agent = trained_agent(manifest, train_layouts, folder, log)
+    folder.mkdir(parents=True, exist_ok=True)
+    if not (folder / TRAINING_MARKER).is_file():
+        log(f"seed {seed}: training into {folder} (a few minutes)")
+    agent, _, _ = trained_agent(manifest, train_layouts, folder, Seeds(seed, SEEDS), log)
     rooms = draw_rooms(held_out, excluded, args.rooms, seed)
     result = SeedResult(seed, len(held_out), len(rooms), training_summary(folder))
     result.seconds["training (or loading)"] = time.perf_counter() - started
