@@ -131,7 +131,7 @@ class Scene:
     agent's own policy, ``importance_policy``; ``"replan"``: what an optimal re-plan around
     the blocked concept loses, ``importance_replan``), and ``important`` says whether it
     exceeds the threshold's share of ``best_reward``, the best reward reachable from the
-    query state (None where unknown: a scene read back from an older results.json).
+    query state.
     """
 
     step: int
@@ -143,7 +143,7 @@ class Scene:
     importance_policy: float
     importance_replan: float
     measure: str
-    best_reward: float | None
+    best_reward: float
     monte_carlo: MonteCarloCheck | None = None  # a check of the policy measure
 
     def to_dict(self) -> dict:

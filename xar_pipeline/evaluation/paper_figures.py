@@ -18,8 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from xar_pipeline.present.conditions import CONDITIONS
-
 SOURCE = ("Sakai, Nagai & Abe, IEEE Access 2023, "
           "doi:10.1109/ACCESS.2023.3303193, §IV (seed 001)")
 N_PARTICIPANTS = 99

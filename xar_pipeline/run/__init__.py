@@ -1,22 +1,18 @@
 """Running a study: :func:`run_experiment` hands a manifest to its study's runner (the
 registry, :mod:`xar_pipeline.run.registry`) under the process-wide settings, into a run folder.
 
-What every study shares lives here: :class:`RunResult`, the run folder, the package versions
-that go into ``results.json``.
+What every study shares lives here: :class:`RunResult` and the run folder; ``results.json``'s
+header and writer are :mod:`xar_pipeline.run.results`.
 """
 
 from __future__ import annotations
 
-import platform
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.run.registry import STUDIES, load_manifest, parse_manifest
-
-PACKAGES = ("torch", "stable-baselines3", "gymnasium", "minigrid", "networkx", "numpy")
 
 
 @dataclass(frozen=True)
@@ -49,16 +45,5 @@ def run_folder(out_dir: str | Path) -> Path:
     return out
 
 
-def versions() -> dict[str, str]:
-    """The Python and package versions a run used, for ``results.json``."""
-    found = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            found[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            found[name] = "not installed"
-    return found
-
-
 __all__ = ["RunResult", "STUDIES", "load_manifest", "parse_manifest", "run_experiment",
-           "run_folder", "versions"]
+           "run_folder"]

@@ -6,6 +6,8 @@ The run-folder contract (README, "Run folder"): ``xar_version``, ``seed``, ``man
 
 from __future__ import annotations
 
+import platform
+from importlib import metadata
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -13,12 +15,12 @@ from xar_pipeline import __version__
 from xar_pipeline._files import write_json
 
 RESULTS_FILE = "results.json"
+#: the packages whose versions results.json records
+PACKAGES = ("torch", "stable-baselines3", "gymnasium", "minigrid", "networkx", "numpy")
 
 
 def results_header(manifest: Any, timings: Mapping[str, float]) -> dict[str, Any]:
     """The contract's first keys, from the manifest and the stage timings."""
-    from xar_pipeline.run import versions
-
     return {"xar_version": __version__, "seed": manifest.seed, "manifest": manifest.to_dict(),
             "versions": versions(), "timings": dict(timings)}
 
@@ -26,3 +28,14 @@ def results_header(manifest: Any, timings: Mapping[str, float]) -> dict[str, Any
 def write_results(out: Path, header: Mapping[str, Any], body: Mapping[str, Any]) -> Path:
     """``out/results.json``: the header, then the study's own keys (atomically)."""
     return write_json(out / RESULTS_FILE, {**header, **body})
+
+
+def versions() -> dict[str, str]:
+    """The Python and package versions a run used, for ``results.json``."""
+    found = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    return found
