@@ -25,9 +25,13 @@ def results_header(manifest: Any, timings: Mapping[str, float]) -> dict[str, Any
             "versions": versions(), "timings": dict(timings)}
 
 
-def write_results(out: Path, header: Mapping[str, Any], body: Mapping[str, Any]) -> Path:
-    """``out/results.json``: the header, then the study's own keys (atomically)."""
-    return write_json(out / RESULTS_FILE, {**header, **body})
+def write_results(out: Path, manifest: Any, timings: Mapping[str, float],
+                  body: Mapping[str, Any]) -> dict[str, Any]:
+    """Write ``out/results.json`` (atomically): the contract's header, then the study's own
+    keys. Returns what it wrote."""
+    results = {**results_header(manifest, timings), **body}
+    write_json(out / RESULTS_FILE, results)
+    return results
 
 
 def versions() -> dict[str, str]:

@@ -51,7 +51,7 @@ from xar_pipeline.present import tabular
 from xar_pipeline.present.report import write_report
 from xar_pipeline.present.verbal import ActionWords
 from xar_pipeline.run import RunResult
-from xar_pipeline.run.results import results_header, write_results
+from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.studies.gridworld import report
@@ -141,11 +141,10 @@ def run_gridworld(manifest: GridManifest, out: Path, log=print) -> RunResult:
     """Cruz et al.'s grid world: every task of the manifest, into the run folder ``out``."""
     timings = Timings()
     tasks = {task: run_task(manifest, task, out, timings, log) for task in manifest.tasks}
-    header, body = results_header(manifest, timings), results_body(tasks, out)
-    write_results(out, header, body)
+    results = write_results(out, manifest, timings, results_body(tasks, out))
     write_report(out / "report.html", f"{manifest.name}: probability of success",
                  report.sections(manifest, tasks.values()))
-    return RunResult(out, {**header, **body}, summary(tasks.values()))
+    return RunResult(out, results, summary(tasks.values()))
 
 
 def run_task(manifest: GridManifest, task: str, out: Path, timings: Timings, log

@@ -44,7 +44,7 @@ from xar_pipeline.importance import explain_plan
 from xar_pipeline.present import explain_scenario
 from xar_pipeline.present.report import write_report
 from xar_pipeline.run import RunResult
-from xar_pipeline.run.results import results_header, write_results
+from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds, derive
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.studies.keydoor.manifest import Manifest
@@ -127,9 +127,7 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
                        "checks": training_log["checks"], "path": POLICY_FILE},
             "world_models": models.entries, "scenarios": [s.to_dict() for s in scenarios],
             **({"evaluation": evaluation.to_dict()} if evaluation is not None else {})}
-    header = results_header(manifest, timings)
-    write_results(out, header, body)
-    results = {**header, **body}
+    results = write_results(out, manifest, timings, body)
     write_report(out / "report.html", f"xar: {manifest.name}",
                  keydoor_sections(policy, timings, scenarios, out)
                  + (list(evaluation_sections(evaluation)) if evaluation is not None else []))

@@ -42,7 +42,7 @@ from xar_pipeline.present.report import Section, write_report
 from xar_pipeline.present.tabular import Option
 from xar_pipeline.present.verbal import STROKED, behaviour_situation, why_human_like
 from xar_pipeline.run import RunResult
-from xar_pipeline.run.results import results_header, write_results
+from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.studies.petrobot import report
@@ -82,10 +82,9 @@ def run_preferences(manifest: PreferenceManifest, out: Path, log=print) -> RunRe
     results = pooled_results(users, out)
     sections = report.preference_overview(
         manifest, results, out / results.episode_length_figure) + sections
-    header, body = results_header(manifest, timings), results.to_dict()
-    write_results(out, header, body)
+    written = write_results(out, manifest, timings, results.to_dict())
     write_report(out / "report.html", f"{manifest.name}: what each user likes", sections)
-    return RunResult(out, {**header, **body}, summary(results))
+    return RunResult(out, written, summary(results))
 
 
 def learn_user(manifest: PreferenceManifest, user: SimulatedUser, out: Path, timings: Timings

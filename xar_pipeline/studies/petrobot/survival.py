@@ -39,7 +39,7 @@ from xar_pipeline.present.report import write_report
 from xar_pipeline.present.tabular import Option
 from xar_pipeline.present.verbal import battery_situation, survival_why
 from xar_pipeline.run import RunResult
-from xar_pipeline.run.results import results_header, write_results
+from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.studies.petrobot import report
@@ -97,10 +97,9 @@ def run_survival(manifest: SurvivalManifest, out: Path, log=print) -> RunResult:
                                    state_action_tables(task, q, success, importance),
                                    models.entry, explanations, str(figure.relative_to(out)))
         sections = report.survival_sections(manifest, results, figure, out)
-    header, body = results_header(manifest, timings), results.to_dict()
-    write_results(out, header, body)
+    written = write_results(out, manifest, timings, results.to_dict())
     write_report(out / "report.html", f"{manifest.name}: when to charge", sections)
-    return RunResult(out, {**header, **body}, summary(manifest, results))
+    return RunResult(out, written, summary(manifest, results))
 
 
 def survival_task(manifest: SurvivalManifest) -> Task:
