@@ -36,7 +36,7 @@ def test_defaults_fill_in_and_the_default_manifest_is_valid():
     ([1, 2], r"top level: got \[1, 2\] \(list\); expected a mapping"),
     (manifest(env={"holdout_fraction": float("nan")}),
      r"env\.holdout_fraction: got nan \(float\); expected a finite number"),
-    (manifest(training={"net_arch": [64, 0]}), r"training\.net_arch\[1\]: got 0; allowed: at least 1"),
+    (manifest(training={"net_arch": [64, 0]}), r"training\.net_arch\[1\]: got 0; allowed: from 1 to 65536"),
     (manifest(env={"size": 5, "n_keys": 3}), r"env\.n_keys: got 3; .* allowed: at most 2"),
     ({"name": "t", "scenarios": [{**SCENARIO, "id": "../out"}]},
      r"scenarios\[0\]\.id: got '\.\./out'; allowed: letters, digits"),
@@ -84,3 +84,105 @@ def test_missing_file_and_bad_yaml(tmp_path):
     bad.write_text("name: [unclosed\n")
     with pytest.raises(ManifestError, match="not valid YAML"):
         load_manifest(bad)
+
+
+# -- limits on what a manifest file may ask for (issue 14) --------------------------------------
+
+def alias_bomb(levels: int) -> str:
+    """Each level is a list of nine aliases of the one before: 9**levels values from a few
+    hundred bytes."""
+    lines = ['a0: &a0 ["x", "x", "x", "x", "x", "x", "x", "x", "x"]']
+    lines += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, levels)]
+    return "\n".join(lines) + f"\nname: t\nseed: *a{levels - 1}\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    (alias_bomb(9), r"line \d+: this value expands to more than 20000 values \(through aliases\)"),
+    ("name: t\nseed: " + "[" * 20_000 + "]" * 20_000 + "\n",
+     r"line 2: nested more than 32 levels deep"),
+    ("name: t\nseed: &a [*a]\n", r"line 2: an alias refers to a value that contains it"),
+    ("name: t\nseed: 1\nseed: 2\n", r"line 3: key 'seed' appears twice in one mapping"),
+    ("name: t\nenv: {size: 7, size: 9}\n", r"line 2: key 'size' appears twice"),
+    ("name: t\nseed: " + "1" * 5000 + "\n", r"line 2: an integer of 5000 digits; allowed: at most 18"),
+])
+def test_hostile_yaml_is_refused_quickly_naming_the_line(tmp_path, text, message):
+    path = tmp_path / "m.yaml"
+    path.write_text(text)
+    with pytest.raises(ManifestError, match=message) as error:
+        load_manifest(path)
+    assert len(str(error.value)) < 300  # the message never quotes an expanded value
+
+
+def test_a_huge_file_is_refused_before_it_is_read(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text("name: t\n# " + "x" * 300_000 + "\n")
+    with pytest.raises(ManifestError, match=r"300\d+ bytes; a manifest may have at most 262144"):
+        load_manifest(path)
+
+
+def test_anchors_and_merge_keys_within_limits_still_work(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text("name: t\nscenarios:\n  - {id: a, layout: &room {keys: [[1, 4]], door: [3, 2]}}"
+                    "\n  - {id: b, layout: {<<: *room, door: [3, 3]}}\n")
+    found = load_manifest(path)
+    assert [s.layout.door for s in found.scenarios] == [(3, 2), (3, 3)]
+    assert found.scenarios[1].layout.keys == ((1, 4),)
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"name": "t", "scenarios": [{**SCENARIO, "id": "s" * 65}]},
+     r"scenarios\[0\]\.id: got 's+\.\.\.s+'; allowed: .* at most 64 characters"),
+    # a dot could make an id plus xar's suffix another id's file: s1 + _start.png
+    ({"name": "t", "scenarios": [{**SCENARIO, "id": "s1_start.png"}]},
+     r"scenarios\[0\]\.id: got 's1_start\.png'; allowed: letters, digits, _ and -"),
+    ({"name": "t", "scenarios": [SCENARIO, {**SCENARIO, "id": "S"}]},
+     r"scenarios\[1\]\.id: got 'S', which scenarios\[0\]\.id already uses \('s'\); each must "
+     r"be unique, ignoring case"),
+    ({"name": "t" * 201, "scenarios": [SCENARIO]}, r"name: got 'tt+\.\.\.t+' \(201 characters\)"),
+    ({"name": "t"}, r"scenarios: missing or empty; a key/door run explains at least one"),
+    (manifest(env={"size": 32, "n_keys": 3}),
+     r"env: size 32 with n_keys 3 means 22,148,842,800 key and door placements"),
+    (manifest(training={"net_arch": [30000, 30000]}),
+     r"training\.net_arch: got \[30000, 30000\], a policy of [\d,]+ weights; allowed: at most "
+     r"20,000,000"),
+])
+def test_what_a_run_would_need_is_checked_by_validate(data, message):
+    with pytest.raises(ManifestError, match=message):
+        parse_manifest(data)
+
+
+@pytest.mark.parametrize("users, message", [
+    ([{"name": "u" * 65, "favourite": ["shake"]}], r"users\[0\]\.name: got 'u+\.\.\.u+'"),
+    ([{"name": "Ann", "favourite": ["shake"]}, {"name": "ann", "favourite": ["turn"]}],
+     r"users\[1\]\.name: got 'ann', which users\[0\]\.name already uses \('Ann'\)"),
+])
+def test_pet_robot_user_names_are_safe_file_names(users, message):
+    with pytest.raises(ManifestError, match=message):
+        parse_manifest({"name": "t", "env": {"id": "aibo_preferences"}, "users": users})
+
+
+def test_the_weight_estimate_is_what_sb3_builds():
+    from xar_pipeline.agents.ppo import PPOAgent, make_vec_env
+    from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout, keydoor_spaces
+
+    m = parse_manifest(manifest(training={"net_arch": [16, 8]}))
+    room = KeyDoorLayout(7, ((1, 4),), (3, 2))
+    agent = PPOAgent.create(make_vec_env(lambda _: KeyDoorEnv(layouts=[room]), 1, 0), m.training, 0)
+    built = sum(p.numel() for p in agent.model.policy.parameters())
+    seen, actions = keydoor_spaces(7, "symbolic")
+    assert built == m.training.parameter_count(seen.shape[0], actions.n)
+
+
+def test_validate_loads_no_heavy_library():
+    """`xar validate` stays fast: no torch, SB3, scipy, sklearn, shap or matplotlib."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from xar_pipeline.run import load_manifest; "
+            "[load_manifest(f'experiments/{n}.yaml') for n in ('paper', 'cruz_gridworld', "
+            "'aibo_survival', 'aibo_preferences')]; "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'torch', 'stable_baselines3',"
+            " 'scipy', 'sklearn', 'shap', 'matplotlib', 'karateclub', 'pandas'}))")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            check=True).stdout.strip()
+    assert loaded == "[]"

@@ -6,6 +6,11 @@ Unknown keys, wrong types and values out of bounds raise :class:`ManifestError` 
 field (``env.size``, ``scenarios[1].layout.door``), the value and what is allowed. Each study
 defines its manifest in ``studies/<study>/manifest.py``; :mod:`xar_pipeline.run.registry`
 picks the study by ``env.id``.
+
+A manifest file is read by :func:`read_yaml`, with limits: a manifest is a hand-written page
+of settings, so anything far beyond one (a huge file, deep nesting, an alias that expands
+exponentially, a number of thousands of digits) is refused before it costs time or memory,
+and a key written twice is an error rather than a silent choice of the last one.
 """
 
 from __future__ import annotations
@@ -14,12 +19,23 @@ import dataclasses
 import difflib
 import math
 import re
+import reprlib
 import types
 import typing
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Union
 
+import yaml
+
 from xar_pipeline.errors import ManifestError
+
+#: the metadata of a field whose value names files (a scenario id, a user name): letters,
+#: digits, ``_`` and ``-``, at most 64 characters. No dot, so that no id plus the suffix xar
+#: adds (``_start.png``) can be another id's file.
+FILE_NAME = {"pattern": r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}",
+             "pattern_text": "letters, digits, _ and - (not first), at most 64 characters, "
+                             "as it names files"}
 
 
 @dataclass(frozen=True)
@@ -27,8 +43,8 @@ class ManifestBase:
     """What every kind of manifest has: its name and the root seed every stage's seed
     derives from. Each kind adds its sections (an ``env`` with ``id`` first)."""
 
-    name: str
-    seed: int = field(default=0, metadata={"min": 0})
+    name: str = field(metadata={"max_length": 200})  # the report's title
+    seed: int = field(default=0, metadata={"min": 0, "max": 2**63 - 1})
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved manifest (defaults filled in), as plain JSON-ready data."""
@@ -39,7 +55,7 @@ class ManifestBase:
 
 def convert(value: Any, hint: Any, where: str, source: str) -> Any:
     def fail(expected: str) -> typing.NoReturn:
-        raise ManifestError(f"{source}: {where or 'top level'}: got {value!r}"
+        raise ManifestError(f"{source}: {where or 'top level'}: got {shown(value)}"
                             f" ({type(value).__name__}); expected {expected}")
 
     origin = typing.get_origin(hint)
@@ -116,17 +132,20 @@ def _check_bounds(value: Any, meta: typing.Mapping, where: str, source: str) -> 
         for i, item in enumerate(value):
             _check_bounds(item, meta, f"{where}[{i}]", source)
         return
+    if "max_length" in meta and len(value) > meta["max_length"]:
+        raise ManifestError(f"{source}: {where}: got {shown(value)} ({len(value)} characters); "
+                            f"allowed: at most {meta['max_length']} characters")
     if "pattern" in meta and not re.fullmatch(meta["pattern"], value):
-        raise ManifestError(f"{source}: {where}: got {value!r}; allowed: letters, digits and "
-                            "_ . - (not first), as it names files")
+        raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: "
+                            f"{meta['pattern_text']}")
     if "choices" in meta and value not in meta["choices"]:
-        raise ManifestError(f"{source}: {where}: got {value!r}; allowed: "
+        raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: "
                             f"{', '.join(map(repr, meta['choices']))}")
     low, high = meta.get("min"), meta.get("max")
     if (low is not None and value < low) or (high is not None and value > high):
         bounds = (f"from {low} to {high}" if low is not None and high is not None
                   else f"at least {low}" if low is not None else f"at most {high}")
-        raise ManifestError(f"{source}: {where}: got {value!r}; allowed: {bounds}")
+        raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: {bounds}")
 
 
 def plain(value: Any) -> Any:
@@ -135,3 +154,122 @@ def plain(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     return value
+
+
+def shown(value: Any) -> str:
+    """``repr(value)``, cut short: an error message quotes the value, not all of it."""
+    short = reprlib.Repr()  # keyword arguments only from Python 3.12
+    short.maxlevel, short.maxstring, short.maxother, short.maxlong = 3, 60, 60, 40
+    short.maxlist = short.maxtuple = short.maxdict = 6
+    return short.repr(value)
+
+
+def unique_names(names: list[str], where: str, source: str) -> None:
+    """Names that name files must differ, also in case (``S1`` and ``s1`` are one file on
+    macOS and Windows). ``where`` is the field, with ``{}`` for the index."""
+    folded = [name.casefold() for name in names]
+    for i, name in enumerate(folded):
+        first = folded.index(name)
+        if first != i:
+            raise ManifestError(f"{source}: {where.format(i)}: got {names[i]!r}, which "
+                                f"{where.format(first)} already uses ({names[first]!r}); each "
+                                "must be unique, ignoring case, as it names files")
+
+
+# -- reading a manifest file, with limits -----------------------------------------------------
+
+MAX_BYTES = 256 * 1024     # the paper's six-scenario manifest is 3 KB
+MAX_DEPTH = 32             # the deepest manifest field is 6 levels down
+MAX_NODES = 20_000         # values after aliases are expanded
+MAX_INT_DIGITS = 18        # every integer setting fits in 64 bits
+
+
+def read_yaml(path: Path) -> Any:
+    """The YAML document in ``path``, within the limits above; :class:`ManifestError` if it is
+    missing, not UTF-8, not YAML, or past a limit (the message names the line)."""
+    if not path.is_file():
+        raise ManifestError(f"{path}: no such manifest file")
+    if path.stat().st_size > MAX_BYTES:
+        raise ManifestError(f"{path}: {path.stat().st_size} bytes; a manifest may have at most "
+                            f"{MAX_BYTES} (is this the right file?)")
+    try:
+        loader = _ManifestLoader(path.read_text(encoding="utf-8"), str(path))
+    except UnicodeDecodeError:
+        raise ManifestError(f"{path}: not a UTF-8 text file") from None
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _count_nodes(node, {}, set(), loader.source)
+        return loader.construct_document(node)
+    except yaml.YAMLError as exc:
+        raise ManifestError(f"{path}: not valid YAML: {exc}") from None
+    finally:
+        loader.dispose()
+
+
+class _ManifestLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, with a depth limit while composing, and duplicate keys and huge
+    integers refused while constructing."""
+
+    def __init__(self, text: str, source: str):
+        super().__init__(text)
+        self.source, self.depth = source, 0
+
+    def compose_node(self, parent, index):
+        self.depth += 1
+        try:
+            if self.depth > MAX_DEPTH:
+                raise ManifestError(f"{self.source}: line {self.peek_event().start_mark.line + 1}"
+                                    f": nested more than {MAX_DEPTH} levels deep; a manifest "
+                                    "needs at most 6")
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue  # `<<: *base` keys may be overridden, that is what they are for
+            key = self.construct_object(key_node, deep=True)
+            if isinstance(key, typing.Hashable):
+                if key in seen:
+                    raise ManifestError(f"{self.source}: line {key_node.start_mark.line + 1}: "
+                                        f"key {shown(key)} appears twice in one mapping; "
+                                        "write each key once")
+                seen.add(key)
+        return super().construct_mapping(node, deep)
+
+    def construct_yaml_int(self, node):
+        digits = re.sub(r"[^0-9a-fA-F]", "", self.construct_scalar(node))
+        if len(digits) > MAX_INT_DIGITS:
+            raise ManifestError(f"{self.source}: line {node.start_mark.line + 1}: an integer "
+                                f"of {len(digits)} digits; allowed: at most {MAX_INT_DIGITS}")
+        return super().construct_yaml_int(node)
+
+
+_ManifestLoader.add_constructor("tag:yaml.org,2002:int", _ManifestLoader.construct_yaml_int)
+
+
+def _count_nodes(node, counted: dict, open_nodes: set, source: str) -> int:
+    """The number of values ``node`` stands for once its aliases are expanded (an alias is the
+    same node object as its anchor, so each node is counted once and reused); a limit and an
+    alias inside its own anchor are errors."""
+    if id(node) in counted:
+        return counted[id(node)]
+    if id(node) in open_nodes:
+        raise ManifestError(f"{source}: line {node.start_mark.line + 1}: an alias refers to "
+                            "a value that contains it; a manifest cannot be recursive")
+    open_nodes.add(id(node))
+    children = (node.value if isinstance(node, yaml.SequenceNode)
+                else [part for pair in node.value for part in pair]
+                if isinstance(node, yaml.MappingNode) else [])
+    total = 1 + sum(_count_nodes(child, counted, open_nodes, source) for child in children)
+    open_nodes.discard(id(node))
+    if total > MAX_NODES:
+        raise ManifestError(f"{source}: line {node.start_mark.line + 1}: this value expands "
+                            f"to more than {MAX_NODES} values (through aliases); a manifest "
+                            "needs a few hundred")
+    counted[id(node)] = total
+    return total

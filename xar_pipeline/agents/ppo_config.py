@@ -15,7 +15,7 @@ class PPOConfig:
         "stop early once the greedy policy succeeds this often on training layouts"})
     check_every: int = field(default=40_960, metadata={"min": 1})
     check_episodes: int = field(default=200, metadata={"min": 1})
-    n_envs: int = field(default=8, metadata={"min": 1})
+    n_envs: int = field(default=8, metadata={"min": 1, "max": 256})
     n_steps: int = field(default=128, metadata={"min": 2})
     batch_size: int = field(default=256, metadata={"min": 2})
     n_epochs: int = field(default=4, metadata={"min": 1})
@@ -26,4 +26,11 @@ class PPOConfig:
     gae_lambda: float = field(default=0.95, metadata={"min": 0.0, "max": 1.0})
     clip_range: float = field(default=0.2, metadata={"min": 0.0})
     ent_coef: float = field(default=0.03, metadata={"min": 0.0})
-    net_arch: tuple[int, ...] = field(default=(128, 128), metadata={"min": 1})
+    net_arch: tuple[int, ...] = field(default=(128, 128), metadata={"min": 1, "max": 65536})
+
+    def parameter_count(self, n_inputs: int, n_actions: int) -> int:
+        """The weights of SB3's actor-critic with this ``net_arch``: separate policy and value
+        networks, each the hidden layers then an output layer (n_actions logits, one value)."""
+        hidden = [n_inputs, *self.net_arch]
+        layers = sum((a + 1) * b for a, b in zip(hidden, hidden[1:]))
+        return 2 * layers + (hidden[-1] + 1) * (n_actions + 1)

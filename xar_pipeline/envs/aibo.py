@@ -63,6 +63,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from xar_pipeline.config import FILE_NAME
 from xar_pipeline.envs.finite import FiniteMDPEnv
 from xar_pipeline.errors import LayoutError
 from xar_pipeline.types import State
@@ -224,7 +225,7 @@ class SimulatedUser:
     """
 
     # The metadata bound each field where a manifest lists users (``users:``).
-    name: str = field(metadata={"pattern": r"[A-Za-z0-9][A-Za-z0-9_.-]*"})  # names files
+    name: str = field(metadata=FILE_NAME)
     favourite: tuple[str, ...] = field(metadata={"choices": BEHAVIOURS})
     dislikes: tuple[str, ...] = field(default=(), metadata={"choices": BEHAVIOURS})
     favourite_probability: float = field(default=0.9, metadata={"min": 0.0, "max": 1.0})

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any, Mapping, Sequence
@@ -221,6 +222,13 @@ class KeyDoorLayout:
         agent = data.get("agent")
         return cls(data["size"], tuple(map(tuple, data["keys"])), tuple(data["door"]),
                    tuple(agent) if agent else None)
+
+
+def count_placements(size: int, n_keys: int = 1) -> int:
+    """How many (door, keys) placements :func:`all_layouts` tries: an upper bound on the rooms,
+    cheap to compute, so that a manifest can be refused before the enumeration starts."""
+    inner = size - 2
+    return sum(inner * math.comb((dx - 1) * inner, n_keys) for dx in range(2, size - 2))
 
 
 def all_layouts(size: int, n_keys: int = 1) -> list[KeyDoorLayout]:

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-from scipy import integrate, special, stats
 
 
 @dataclass(frozen=True)
@@ -65,12 +64,16 @@ def mean_interval(values: Sequence[float], confidence: float = 0.95, method: str
     if method == "wilson":
         if not np.isin(data, (0.0, 1.0)).all():
             raise ValueError("values: the Wilson interval is for 0/1 answers only")
+        from scipy import stats  # imported where used: `xar validate` stays light
+
         z = stats.norm.ppf((1 + confidence) / 2)
         centre = (mean + z**2 / (2 * n)) / (1 + z**2 / n)
         half = z / (1 + z**2 / n) * np.sqrt(mean * (1 - mean) / n + z**2 / (4 * n**2))
         return MeanInterval(mean, float(centre - half), float(centre + half), n, confidence)
     if n < 2:
         return MeanInterval(mean, None, None, n, confidence)
+    from scipy import stats
+
     half = stats.t.ppf((1 + confidence) / 2, n - 1) * data.std(ddof=1) / np.sqrt(n)
     return MeanInterval(mean, mean - float(half), mean + float(half), n, confidence)
 
@@ -150,6 +153,8 @@ def steel_test(groups: Mapping[str, Sequence[float]], control: str
 
 
 def _steel_statistic(control: np.ndarray, treatment: np.ndarray) -> float:
+    from scipy import stats
+
     ranks = stats.rankdata(np.concatenate([control, treatment]))
     n0, n, total = control.size, treatment.size, control.size + treatment.size
     expected = n * (total + 1) / 2
@@ -162,6 +167,8 @@ def _steel_statistic(control: np.ndarray, treatment: np.ndarray) -> float:
 
 def _max_abs_normal_tail(t: float, weights: np.ndarray) -> float:
     """``P(max_j |Z_j| >= t)`` for standard normals with ``corr(Z_i, Z_j) = w_i w_j``."""
+    from scipy import integrate, special
+
     spread = np.sqrt(1 - weights**2)
 
     def inside(z: float) -> float:

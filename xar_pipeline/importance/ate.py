@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import numpy as np
-from scipy import sparse
 
 from xar_pipeline.agents.evaluate import pick_actions
 from xar_pipeline.types import Policy, State, WorldModel
@@ -148,6 +147,8 @@ def _chain(model: MarkovChainModel, probs: np.ndarray):
                 if not terminated:
                     rows.append(i), cols.append(j), weights.append(weight)
         rows.append(i), cols.append(i), weights.append(stay)
+    from scipy import sparse  # imported where used: `xar validate` stays light
+
     # Transposed, so that one step of the distribution is a sparse matrix-vector product.
     return sparse.csr_matrix((weights, (cols, rows)), shape=(n, n)), reward
 

@@ -23,13 +23,15 @@ blocked), and reaching a terminal state ends the episode.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
-from scipy import sparse
 
 from xar_pipeline.importance.ate import MarkovChainModel
 from xar_pipeline.types import State
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,8 @@ class ReplanModel:
                     reward[a, i] += prob * edge_reward
                     if not terminated:
                         rows.append(r), cols.append(j), probs.append(prob)
+        from scipy import sparse  # imported where used: `xar validate` stays light
+
         transition = sparse.csr_matrix((probs, (rows, cols)), shape=(n_actions * n, n))
         transition.sum_duplicates()
         return cls(dict(model.index), transition, reward)

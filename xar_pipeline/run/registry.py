@@ -12,9 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-import yaml
-
-from xar_pipeline.config import convert
+from xar_pipeline.config import convert, read_yaml, shown
 from xar_pipeline.errors import ManifestError
 
 
@@ -50,14 +48,7 @@ STUDIES: dict[str, Study] = {
 def load_manifest(path: str | Path) -> Any:
     """Read and validate a manifest file. Raises :class:`ManifestError` on any problem."""
     path = Path(path)
-    if not path.is_file():
-        raise ManifestError(f"{path}: no such manifest file")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise ManifestError(f"{path}: not a UTF-8 text file") from None
-    except yaml.YAMLError as exc:
-        raise ManifestError(f"{path}: not valid YAML: {exc}") from None
+    data = read_yaml(path)
     if data is None:
         raise ManifestError(f"{path}: the manifest is empty; it needs at least a name")
     return parse_manifest(data, source=str(path))
@@ -66,15 +57,15 @@ def load_manifest(path: str | Path) -> Any:
 def parse_manifest(data: Any, source: str = "manifest") -> Any:
     """Validate already-parsed manifest data (a mapping); ``env.id`` picks the study."""
     if not isinstance(data, dict):
-        raise ManifestError(f"{source}: top level: got {data!r} ({type(data).__name__}); "
+        raise ManifestError(f"{source}: top level: got {shown(data)} ({type(data).__name__}); "
                             "expected a mapping with at least a name")
     env = data.get("env", {})
     if not isinstance(env, dict):
-        raise ManifestError(f"{source}: env: got {env!r} ({type(env).__name__}); expected a "
+        raise ManifestError(f"{source}: env: got {shown(env)} ({type(env).__name__}); expected a "
                             "mapping, e.g. {id: keydoor, size: 7}")
     env_id = env.get("id", "keydoor")
     if not isinstance(env_id, str) or env_id not in STUDIES:
-        raise ManifestError(f"{source}: env.id: got {env_id!r}; allowed: "
+        raise ManifestError(f"{source}: env.id: got {shown(env_id)}; allowed: "
                             f"{', '.join(map(repr, STUDIES))}")
     study = STUDIES[env_id]
     manifest = convert(data, study.load("manifest"), "", source)

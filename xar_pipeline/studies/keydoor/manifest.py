@@ -4,9 +4,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from xar_pipeline.agents.ppo_config import PPOConfig
-from xar_pipeline.config import ManifestBase
-from xar_pipeline.envs.keydoor import OBSERVATION_MODES, KeyDoorLayout
+from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
+from xar_pipeline.envs.keydoor import (
+    OBSERVATION_MODES,
+    KeyDoorLayout,
+    count_placements,
+    keydoor_spaces,
+)
 from xar_pipeline.errors import ManifestError, QueryError
 from xar_pipeline.evaluation import EvaluationConfig
 from xar_pipeline.importance import ImportanceConfig
@@ -56,7 +63,7 @@ class UserQueriesConfig:
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    id: str = field(metadata={"pattern": r"[A-Za-z0-9][A-Za-z0-9_.-]*"})  # names files
+    id: str = field(metadata=FILE_NAME)
     layout: LayoutConfig
     user_model: UserQueriesConfig | None = None
     #: names for cells the explanations mention: {A: [1, 2], B: [2, 4]} -> "location A"
@@ -78,7 +85,19 @@ class Manifest(ManifestBase):
                              scenario.layout.agent)
 
 
+#: limits on what a run builds, checked before it starts: the rooms :func:`all_layouts` tries
+#: (two keys in a 9x9 room, 9,065 placements, take about 40 s) and the policy's weights (the
+#: paper's net has 20,000; 20 million weights and their optimiser state are about 300 MB).
+MAX_PLACEMENTS = 20_000
+MAX_PARAMETERS = 20_000_000
+
+
 def check(manifest: Manifest, source: str) -> None:
+    if not manifest.scenarios:
+        raise ManifestError(f"{source}: scenarios: missing or empty; a key/door run explains "
+                            "at least one scenario: - {id: s1, layout: {keys: [[1, 1]], door: "
+                            "[3, 2]}} (see experiments/default.yaml)")
+    _check_sizes(manifest, source)
     if manifest.importance is not None and manifest.env.observation != "symbolic":
         raise ManifestError(f"{source}: importance: needs env.observation 'symbolic' (SHAP "
                             "queries the policy through the subjective recoding of the "
@@ -90,12 +109,8 @@ def check(manifest: Manifest, source: str) -> None:
                             f"{manifest.env.size}x{manifest.env.size} room has at most {widest} "
                             "cells left of the wall and the agent needs one: allowed: at most "
                             f"{widest - 1}")
-    ids = [s.id for s in manifest.scenarios]
+    unique_names([s.id for s in manifest.scenarios], "scenarios[{}].id", source)
     for i, scenario in enumerate(manifest.scenarios):
-        if ids.index(scenario.id) != i:
-            raise ManifestError(f"{source}: scenarios[{i}].id: got {scenario.id!r}, which "
-                                f"scenarios[{ids.index(scenario.id)}] already uses; ids must "
-                                "be unique")
         for fld, message in manifest.layout(scenario).problems():
             where = "env.size" if fld == "size" else f"scenarios[{i}].layout.{fld}"
             raise ManifestError(f"{source}: {where}: {message}")
@@ -107,6 +122,22 @@ def check(manifest: Manifest, source: str) -> None:
                                     "allowed: a cell inside the outer wall, 1.."
                                     f"{manifest.env.size - 2} for x and y")
 
+
+
+def _check_sizes(manifest: Manifest, source: str) -> None:
+    """What the run would enumerate and allocate, against the limits above."""
+    env = manifest.env
+    placements = count_placements(env.size, env.n_keys)
+    if placements > MAX_PLACEMENTS:
+        raise ManifestError(f"{source}: env: size {env.size} with n_keys {env.n_keys} means "
+                            f"{placements:,} key and door placements to enumerate; allowed: at "
+                            f"most {MAX_PLACEMENTS:,} (a smaller size or fewer keys)")
+    seen, actions = keydoor_spaces(env.size, env.observation)
+    weights = manifest.training.parameter_count(int(np.prod(seen.shape)), int(actions.n))
+    if weights > MAX_PARAMETERS:
+        raise ManifestError(f"{source}: training.net_arch: got {list(manifest.training.net_arch)}"
+                            f", a policy of {weights:,} weights; allowed: at most "
+                            f"{MAX_PARAMETERS:,} (narrower or fewer layers)")
 
 
 def _check_user_queries(manifest: "Manifest", scenario: "ScenarioConfig", where: str) -> None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from xar_pipeline.agents.tabular import TabularConfig
-from xar_pipeline.config import ManifestBase
+from xar_pipeline.config import ManifestBase, unique_names
 from xar_pipeline.envs.aibo import SimulatedUser, Survival
 from xar_pipeline.errors import ManifestError
 
@@ -90,13 +90,9 @@ class PreferenceManifest(ManifestBase):
 
 
 def check_preferences(manifest: PreferenceManifest, source: str) -> None:
-    names = [u.name for u in manifest.users]
-    if not names:
+    if not manifest.users:
         raise ManifestError(f"{source}: users: got []; allowed: at least one user")
+    unique_names([u.name for u in manifest.users], "users[{}].name", source)
     for i, user in enumerate(manifest.users):
-        if names.index(user.name) != i:
-            raise ManifestError(f"{source}: users[{i}].name: got {user.name!r}, which "
-                                f"users[{names.index(user.name)}] already uses; names must be "
-                                "unique")
         for name, message in user.problems():
             raise ManifestError(f"{source}: users[{i}].{name}: {message}")
