@@ -7,25 +7,11 @@ resetting at episode ends, on an 8 x 8 room.
 """
 
 import argparse
-import time
 
 import gymnasium
-import minigrid  # noqa: F401  (registers MiniGrid-DoorKey-8x8-v0)
-import numpy as np
+from machine_unit import steps_per_second  # registers MiniGrid-DoorKey-8x8-v0
 
 import xar_pipeline.envs  # noqa: F401  (registers xar/KeyDoor-v0)
-
-
-def steps_per_second(env, n_steps: int, seed: int = 0) -> float:
-    rng = np.random.default_rng(seed)
-    actions = rng.integers(env.action_space.n, size=n_steps)
-    env.reset(seed=seed)
-    started = time.perf_counter()
-    for action in actions:
-        _, _, terminated, truncated, _ = env.step(int(action))
-        if terminated or truncated:
-            env.reset()
-    return n_steps / (time.perf_counter() - started)
 
 
 def main() -> None:
