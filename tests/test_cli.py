@@ -104,12 +104,12 @@ def test_corrupt_run_folder_gets_a_clear_error(tiny_run, tmp_path):
     manifest, out, _ = tiny_run
     broken = tmp_path / "broken"
     broken.mkdir()
-    for name in ("training.json", "experience.npz"):
+    for name in ("xar-run.json", "training.json", "experience.npz"):
         (broken / name).write_bytes((out / name).read_bytes())
     (broken / "policy.zip").write_bytes(b"garbage")
     done = xar("run", manifest, "--out", broken)
     assert done.returncode == 2
-    assert "policy.zip: cannot load the saved policy" in done.stderr
+    assert "policy.zip: not the file training.json recorded" in done.stderr
     assert "Traceback" not in done.stderr
 
 

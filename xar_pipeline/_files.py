@@ -1,12 +1,27 @@
-"""Atomic file writes: a file is either absent or complete, never half-written."""
+"""Atomic file writes: a file is either absent or complete, never half-written.
+
+Every file xar writes goes through :func:`write_atomic`, so a run folder
+(:mod:`xar_pipeline.run.folder`) hears of each one by :func:`recording_writes`.
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import secrets
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
+
+_TEMP_TOKEN_BYTES = 6  # 12 hex digits in a temporary file's name
+#: the name of a temporary file :func:`write_atomic` creates: ``.{stem}.{12 hex}{suffix}``
+_TEMP_NAME = re.compile(r"\.(?P<stem>.*)\.[0-9a-f]{%d}(?P<suffix>\.[^.]+)?"
+                        % (2 * _TEMP_TOKEN_BYTES))
+
+#: who hears of each file written (a run folder's record), or None
+_on_write: ContextVar[Callable[[Path], None] | None] = ContextVar("on_write", default=None)
 
 
 def write_atomic(path: str | Path, write: Callable[[Path], None]) -> Path:
@@ -16,6 +31,7 @@ def write_atomic(path: str | Path, write: Callable[[Path], None]) -> Path:
     suffix (SB3 adds ``.zip``) write where we expect.
     """
     path = Path(path)
+    note_written(path)  # before the file exists: a run killed after the rename still knows it
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _create_beside(path)
     try:
@@ -38,12 +54,37 @@ def _create_beside(path: Path) -> Path:
     the umask, as it does for any file the process creates.
     """
     while True:
-        tmp = path.with_name(f".{path.stem}.{secrets.token_hex(6)}{path.suffix}")
+        token = secrets.token_hex(_TEMP_TOKEN_BYTES)
+        tmp = path.with_name(f".{path.stem}.{token}{path.suffix}")
         try:
             os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
         except FileExistsError:  # a name already taken, however unlikely: draw another
             continue
         return tmp
+
+
+def temp_target(name: str) -> str | None:
+    """The name of the file a temporary file named ``name`` was to become (``policy.zip`` for
+    ``.policy.0123456789ab.zip``), or None if :func:`_create_beside` makes no such name."""
+    found = _TEMP_NAME.fullmatch(name)
+    return None if found is None else found["stem"] + (found["suffix"] or "")
+
+
+@contextmanager
+def recording_writes(callback: Callable[[Path], None]) -> Iterator[None]:
+    """Within the block, ``callback(path)`` hears of every file :func:`write_atomic` writes."""
+    token = _on_write.set(callback)
+    try:
+        yield
+    finally:
+        _on_write.reset(token)
+
+
+def note_written(path: str | Path) -> None:
+    """Tell the recorder in force (if any) that ``path`` is written, or kept as written."""
+    callback = _on_write.get()
+    if callback is not None:
+        callback(Path(path))
 
 
 def write_json(path: str | Path, data: Any) -> Path:

@@ -21,6 +21,8 @@ def main(argv: list[str] | None = None) -> int:
     run = commands.add_parser("run", help="run an experiment manifest into a run folder")
     run.add_argument("manifest")
     run.add_argument("--out", required=True, help="the run folder to write (reused if present)")
+    run.add_argument("--force", action="store_true", help="write into --out even if it is a "
+                     "non-empty folder that is not an xar run folder")
     validate = commands.add_parser("validate", help="check a manifest without running it")
     validate.add_argument("manifest")
     compare = commands.add_parser("compare", help="list where two world models differ")
@@ -42,11 +44,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    from xar_pipeline.run import load_manifest
-    from xar_pipeline import run_experiment
+    from xar_pipeline.run import load_manifest, run_experiment
 
     manifest = load_manifest(args.manifest)
-    result = run_experiment(manifest, args.out, log=lambda m: print(m, file=sys.stderr))
+    result = run_experiment(manifest, args.out, log=lambda m: print(m, file=sys.stderr),
+                            force=args.force)
     for line in result.summary:
         print(line)
     print(f"wrote {result.out_dir / 'results.json'}")

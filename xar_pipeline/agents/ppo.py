@@ -76,18 +76,29 @@ class PPOAgent:
                           action_space=action_space, learning_rate=0.0,
                           lr_schedule=lambda _: 0.0, clip_range=0.2)
             return cls(PPO.load(path, device="cpu", custom_objects=custom))
-        except (OSError, ValueError, KeyError, RuntimeError, zipfile.BadZipFile,
-                json.JSONDecodeError) as exc:
-            raise RunFolderError(f"{path}: cannot load the saved policy ({exc}); delete it and "
-                                 "the training marker beside it to train again") from None
+        # Any error: a damaged zip fails deep in zipfile, torch or SB3, each in its own way
+        # (EOFError, AssertionError, UnpicklingError, AttributeError, ...); all mean the same.
+        except Exception as exc:  # noqa: BLE001
+            raise RunFolderError(f"{path}: cannot load the saved policy ({_reason(exc)}); "
+                                 "delete it and the training marker beside it to train "
+                                 "again") from None
 
 
 def _pickled_entries(path: str | Path) -> list[str]:
     """The keys of an SB3 zip's ``data`` whose values are cloudpickled."""
     with zipfile.ZipFile(path) as archive:
         data = json.loads(archive.read("data"))
+    if not isinstance(data, dict):
+        raise ValueError("its 'data' is not a JSON object")
     return [key for key, value in data.items()
             if isinstance(value, dict) and ":serialized:" in value]
+
+
+def _reason(exc: Exception) -> str:
+    """An exception as a few words on one line (torch's can run to a page)."""
+    text = (str(exc).strip().splitlines() or [""])[0]
+    text = text if len(text) <= 160 else text[:157] + "..."
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def make_vec_env(make_env: Callable[[int], gym.Env], n_envs: int, seed: int) -> DummyVecEnv:

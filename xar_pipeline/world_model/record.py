@@ -84,7 +84,9 @@ def load_experience(path: str | Path) -> Experience:
                                tuple(int(v) for v in ns), float(r), bool(term))
                 experience[layout_ids[li]][t] = int(n)
             return experience
-    except (OSError, KeyError, ValueError, IndexError, zipfile.BadZipFile) as exc:
+    # EOFError: an empty file; TypeError: an array of the wrong shape or kind
+    except (OSError, EOFError, KeyError, ValueError, IndexError, TypeError,
+            zipfile.BadZipFile) as exc:
         raise RunFolderError(f"{path}: cannot read the recorded experience ({exc}); delete it "
                              "and the training marker beside it to train again") from None
 

@@ -26,6 +26,7 @@ from xar_pipeline.envs.keydoor import (
     keydoor_spaces,
 )
 from xar_pipeline.errors import ManifestError, RunFolderError
+from xar_pipeline.run.folder import keep
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.studies.keydoor.manifest import Manifest
 from xar_pipeline.world_model import (
@@ -41,7 +42,13 @@ if TYPE_CHECKING:
 POLICY_FILE = "policy.zip"
 EXPERIENCE_FILE = "experience.npz"
 TRAINING_MARKER = "training.json"  # written last: its presence means training finished
-
+#: what the marker holds, key -> type; it records the SHA-256 of each of TRAINING_FILES
+MARKER_KEYS = {"fingerprint": str, "sha256": dict, "timesteps": int, "checks": list,
+               "seconds": (int, float), "seconds_checking": (int, float)}
+TRAINING_FILES = (POLICY_FILE, EXPERIENCE_FILE)
+#: the marker's format, part of the fingerprint: 2 records the files' SHA-256, so a marker
+#: of an older xar (none) reads as another training, and the run trains again
+MARKER_FORMAT = 2
 
 
 def trained_agent(manifest: Manifest, train_layouts: list[KeyDoorLayout], out: Path,
@@ -52,6 +59,8 @@ def trained_agent(manifest: Manifest, train_layouts: list[KeyDoorLayout], out: P
     reused = load_finished_training(out, fingerprint, manifest)
     if reused is not None:
         log(f"reusing the finished training in {out / TRAINING_MARKER}")
+        for name in (*TRAINING_FILES, TRAINING_MARKER):
+            keep(out / name)  # the run folder's own: not stale
         return reused
     # A marker of another training must not outlive this one, whatever stops it.
     (out / TRAINING_MARKER).unlink(missing_ok=True)
@@ -59,7 +68,9 @@ def trained_agent(manifest: Manifest, train_layouts: list[KeyDoorLayout], out: P
                                             seeds["check"])
     agent.save(out / POLICY_FILE)
     save_experience(experience, out / EXPERIENCE_FILE)
-    write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, **training_log})
+    hashes = {name: file_sha256(out / name) for name in TRAINING_FILES}
+    write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, "sha256": hashes,
+                                       **training_log})
     return agent, experience, training_log
 
 
@@ -92,26 +103,68 @@ def training_fingerprint(manifest: Manifest, train_layouts: list[KeyDoorLayout])
     training = {k: v for k, v in manifest.to_dict()["training"].items() if k != "eval_episodes"}
     settings = {"xar_version": __version__, "env": manifest.to_dict()["env"],
                 "training": training, "seed": manifest.seed,
-                "layouts": [l.layout_id for l in train_layouts]}
+                "layouts": [l.layout_id for l in train_layouts], "marker": MARKER_FORMAT}
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
 
 
 def load_finished_training(out: Path, fingerprint: str, manifest: Manifest):
+    """The finished training in ``out`` (agent, experience, log) if its marker has this
+    fingerprint; None if there is none or it is another training. A marker xar did not
+    write, a file missing, or one that is not the file the marker recorded (copied from
+    another run, damaged) is a :class:`RunFolderError` naming it."""
     marker = out / TRAINING_MARKER
     if not marker.is_file():
         return None
-    try:
-        log = json.loads(marker.read_text())
-        if log["fingerprint"] != fingerprint:
-            return None
-    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
-        raise RunFolderError(f"{marker}: not a training marker written by xar; delete it to "
-                             "train again") from None
-    for name in (POLICY_FILE, EXPERIENCE_FILE):
-        if not (out / name).is_file():
-            raise RunFolderError(f"{out / name}: missing although {marker} says training "
+    log = read_training_marker(marker)
+    if log["fingerprint"] != fingerprint:
+        return None
+    check_marker(marker, log)
+    for name in TRAINING_FILES:
+        path = out / name
+        if not path.is_file():
+            raise RunFolderError(f"{path}: missing although {marker} says training "
                                  "finished; delete the marker to train again")
+        if file_sha256(path) != log["sha256"][name]:
+            raise RunFolderError(f"{path}: not the file {marker.name} recorded (its SHA-256 "
+                                 "differs: copied from another run, or damaged); delete "
+                                 f"{marker} to train again")
     return load_policy(manifest, out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
+
+
+def read_training_marker(marker: Path) -> dict:
+    """The marker's contents: a JSON object with a ``fingerprint``, else an error."""
+    try:
+        log = json.loads(marker.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:  # ValueError: not JSON, or not UTF-8
+        raise _not_a_marker(marker, f"unreadable: {exc}") from None
+    if not isinstance(log, dict) or not isinstance(log.get("fingerprint"), str):
+        raise _not_a_marker(marker, "no 'fingerprint'")
+    return log
+
+
+def check_marker(marker: Path, log: dict) -> None:
+    """An error unless ``log`` has every key of a marker, of its type."""
+    for key, kind in MARKER_KEYS.items():
+        if not isinstance(log.get(key), kind):
+            raise _not_a_marker(marker, f"{key!r} missing or of the wrong type")
+    for name in TRAINING_FILES:
+        if not isinstance(log["sha256"].get(name), str):
+            raise _not_a_marker(marker, f"no SHA-256 of {name}")
+    for check in log["checks"]:
+        if not (isinstance(check, dict) and isinstance(check.get("timesteps"), int)
+                and isinstance(check.get("success_rate"), (int, float))):
+            raise _not_a_marker(marker, "'checks' holds an entry without timesteps and "
+                                "success_rate")
+
+
+def _not_a_marker(marker: Path, why: str) -> RunFolderError:
+    return RunFolderError(f"{marker}: not a training marker written by xar ({why}); delete it "
+                          "to train again")
+
+
+def file_sha256(path: Path) -> str:
+    with open(path, "rb") as file:
+        return hashlib.file_digest(file, "sha256").hexdigest()
 
 
 def load_policy(manifest: Manifest, path: Path) -> PPOAgent:
