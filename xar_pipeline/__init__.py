@@ -10,11 +10,11 @@ from xar_pipeline.errors import LayoutError, ManifestError, QueryError, RunFolde
 from xar_pipeline.types import EvaluationResult, Policy, State, Transition, WorldModel
 
 
-def run_experiment(manifest, out_dir, log=print):
+def run_experiment(manifest, out_dir, log=print, force=False):
     """Run ``manifest`` into the run folder ``out_dir``; see :mod:`xar_pipeline.run`."""
     from xar_pipeline.run import run_experiment as run  # torch loads only when a run starts
 
-    return run(manifest, out_dir, log)
+    return run(manifest, out_dir, log, force=force)
 
 
 __all__ = [

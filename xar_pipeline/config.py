@@ -193,9 +193,13 @@ def read_yaml(path: Path) -> Any:
         raise ManifestError(f"{path}: {path.stat().st_size} bytes; a manifest may have at most "
                             f"{MAX_BYTES} (is this the right file?)")
     try:
-        loader = _ManifestLoader(path.read_text(encoding="utf-8"), str(path))
+        text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise ManifestError(f"{path}: not a UTF-8 text file") from None
+    try:
+        loader = _ManifestLoader(text, str(path))  # refuses control characters already
+    except yaml.YAMLError as exc:
+        raise ManifestError(f"{path}: not valid YAML: {exc}") from None
     try:
         node = loader.get_single_node()
         if node is None:
