@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from xar_pipeline.errors import AnswersError
+from xar_pipeline.evaluation import analyze
 from xar_pipeline.evaluation.analyze import analyze_answers, read_answers
 
 from tests.cli import xar as run_xar
@@ -64,6 +65,12 @@ MALFORMED = {
     "same participant twice": (HEADER + "p1,imp,1,A,A,6,5,5\np1,all,1,A,B,,5,5\n",
                                "row 3: participant 'p1' answers scenario '1' again (first in "
                                "row 2)"),
+    # the quote opened on row 2 swallows the rest of the file; it once read "row 73: got 1 cells"
+    "unterminated quote": (EXAMPLE.read_text().replace("p01,wmimp", 'p01,"wmimp', 1),
+                           "row 2: unterminated quote: the quote (\") that opens a cell on this "
+                           "row is still open at line 73"),
+    "5,000-digit rating": (HEADER + "p1,imp,1,A,A," + "1" * 5000 + ",5,5\n",
+                           "row 2: column 'q2': got '1111"),
 }
 
 
@@ -92,6 +99,26 @@ def test_a_malformed_file_gets_one_line_naming_row_column_and_value(tmp_path, ca
     ("participant,condition,scenario,true_map,q1_answer,q2,q2\n", "column 'q2' appears twice"),
     ("participant,condition,scenario,true_map,q1_answer,like.1\n", "scale 'like' has only"),
     ("participant,condition,scenario,true_map,q1_answer,q 2\n", "column 'q 2': not a rating"),
+    ("participant,condition,scenario,true_map,q1_answer,like.1,like." + "2" * 5000 + "\n",
+     "222... (5005 characters): not a rating name"),
+    (HEADER + "p1,imp,1,A,A,6,5," + "7" * 5000 + "\n",
+     "777... (5000 characters); allowed: an integer from 1 to 7"),
+    (HEADER + 'p1,"imp,1,A,A,6,5,5\np2,imp,1,A,A",6,5,5\n',
+     "row 2: got 5 cells (a quoted cell runs from this row to line 3)"),
+    (HEADER + '"p1"x,imp,1,A,A,6,5,5\n', "row 2: not valid CSV (',' expected after '\"')"),
+    (HEADER + "p1,imp,1,A,A,6,5,5\n" + "p2," + "i" * 200_000 + ",1,A,A,6,5,5\n",
+     "row 3: a cell over 131,072 characters"),
+    (HEADER + 'p1,"imp,1,A,A,6,5,5\n' + "p2,imp,1,A,A,6,5,5\n" * 10_000,
+     "row 2: unterminated quote"),  # past csv's cell limit before the end of the file
+    ("\ufeff" + HEADER + "p1,imp,1,A,A,6,5,5\np1,imp,1,A,A,6,5,5\n",
+     "row 3: participant 'p1' answers scenario '1' again"),  # a BOM is no column name
+    (HEADER + "".join(f"p{i},c{i},1,A,A,6,5,5\n" for i in range(21)),
+     "row 22: column 'condition': 'c20' makes 21 different conditions; allowed: at most 20"),
+    (HEADER + "".join(f"p,imp,{i},A,A,6,5,5\n" for i in range(1001)),
+     "row 1002: column 'scenario': '1000' makes 1001 different scenarios; allowed: at most 1000"),
+    (",".join(["participant,condition,scenario,true_map,q1_answer"]
+              + [f"q{i}" for i in range(200_000)]) + "\n",
+     "header: 200005 columns; allowed: at most 100"),
 ])
 def test_read_answers_rejects_more_malformed_files(tmp_path, text, message):
     with pytest.raises(AnswersError) as caught:
@@ -103,10 +130,42 @@ def test_read_answers_rejects_more_malformed_files(tmp_path, text, message):
 def test_a_missing_file_a_binary_file_and_an_out_that_is_a_file(tmp_path):
     with pytest.raises(AnswersError, match="no such answers file"):
         read_answers(tmp_path / "nope.csv")
+    with pytest.raises(AnswersError, match="a folder; allowed: an answers file"):
+        read_answers(tmp_path)
     binary = tmp_path / "b.csv"
     binary.write_bytes(b"\xff\xfe\x00\x81")
-    with pytest.raises(AnswersError, match="not a UTF-8"):
+    with pytest.raises(AnswersError, match="row 1: byte 0xff is not UTF-8"):
         read_answers(binary)
     taken = write(tmp_path, "x", name="taken")
     done = xar("analyze", EXAMPLE, "--out", taken)
     assert done.returncode == 2 and "--out: got" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("data, message", [
+    ((HEADER + "p1,imp,1,A,A,6,5,5\np2,imp,1,\xc4,A,6,5,5\n").encode("latin-1"),
+     "row 3: byte 0xc4 is not UTF-8; allowed: a UTF-8 text file"),
+    ((HEADER + "p1,imp,1,A,A,6,5,5\n").encode("utf-16-le"), "row 1: a NUL character"),
+    (HEADER.encode() + b"p1,imp,1,A,A,6,5,5\r\np2,i\x00mp,1,A,A,6,5,5\r\n",
+     "row 3: a NUL character"),
+])
+def test_bytes_that_are_not_utf8_text_name_their_row(tmp_path, data, message):
+    path = tmp_path / "answers.csv"
+    path.write_bytes(data)
+    with pytest.raises(AnswersError, match=message):
+        read_answers(path)
+
+
+def test_a_bom_and_any_line_ending_read_as_the_plain_file(tmp_path):
+    text = EXAMPLE.read_text()
+    plain = analyze_answers(read_answers(EXAMPLE))
+    for variant in ("\ufeff" + text, text.replace("\n", "\r\n"), text.replace("\n", "\r")):
+        path = tmp_path / "answers.csv"
+        path.write_bytes(variant.encode("utf-8"))
+        assert analyze_answers(read_answers(path))["table_1"] == plain["table_1"]
+
+
+def test_a_file_over_the_size_limit_is_not_read(tmp_path, monkeypatch):
+    monkeypatch.setattr(analyze, "MAX_BYTES", 1000)
+    path = write(tmp_path, HEADER + "p1,imp,1,A,A,6,5,5\n" * 100)
+    with pytest.raises(AnswersError, match="over 1,000 bytes; allowed: an answers file of at most 1,000"):
+        read_answers(path)

@@ -90,6 +90,13 @@ def test_text_queries_parse():
     ("left at (1,3) holding the key", "expected e.g. 'why not left at"),
     ("forward at (4,4) facing east", "cannot occur in this room"),
     ("left at (1,3) facing east, door open", "cannot occur in this room"),
+    # numbers and lengths are bounded before int(), which refuses 4,300 digits with ValueError
+    ("why not left at (" + "1" * 5000 + ",1) facing east?",
+     r"\(5033 characters\): too long; allowed: at most 200 characters"),
+    ("why not left at (1,-" + "1" * 50 + ") facing east?",
+     r"y = '-1111.* has 50 digits; allowed: a cell of the 7x7 grid, 0..6"),
+    ("left at (\u0661,\u0663)", "expected e.g."),  # Arabic-Indic digits are no coordinates
+    (None, "query None: a NoneType, not a text"),
 ])
 def test_bad_queries_get_clear_errors(text, message):
     with pytest.raises(QueryError, match=message):

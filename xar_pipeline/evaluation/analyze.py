@@ -23,6 +23,10 @@ any other       a rating: an integer from 1 to 7 (the paper's seven-point scale)
 
 Columns may come in any order; blank lines are skipped; cells are stripped of spaces. Reverse
 items (the paper swapped the adjectives of two Godspeed safety items) before writing the file.
+Quoting is strict CSV: a quoted cell is quoted whole (``"a, b"``), a quote inside it doubled
+(``""``). Limits, far above a real study's (the paper's file is 3 KB): at most
+:data:`MAX_BYTES` bytes, :data:`MAX_COLUMNS` columns, :data:`MAX_CONDITIONS` conditions and
+:data:`MAX_SCENARIOS` scenarios.
 
 What it computes
 ----------------
@@ -42,6 +46,7 @@ participant gives a row per scenario.
 from __future__ import annotations
 
 import csv
+import io
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,12 +61,23 @@ REQUIRED_COLUMNS = ("participant", "condition", "scenario", "true_map", "q1_answ
 DONT_KNOW = "dont_know"
 RATING_MIN, RATING_MAX = 1, 7
 ACCURACY = "q1_accuracy"
-_RATING_NAME = re.compile(r"([A-Za-z][A-Za-z0-9_]*)(?:\.([0-9]+))?")
+# At most 3 digits in an item number or a rating: int() never sees a 5,000-digit number (it
+# refuses more than 4,300 digits with a ValueError), and 1..7 or item 12 need no more.
+_RATING_NAME = re.compile(r"([A-Za-z][A-Za-z0-9_]*)(?:\.([0-9]{1,3}))?")
+_RATING = re.compile(r"[+-]?[0-9]{1,3}")
+
+#: Limits of an answers file. Table 1 runs Steel's test, every condition against the best,
+#: for every rating column; Table 4 has a column per scenario. A file at every limit at once
+#: (47,000 rows of 100 columns, 20 conditions) takes about 20 s; the paper's, under 1 s.
+MAX_BYTES = 10_000_000
+MAX_COLUMNS = 100
+MAX_CONDITIONS = 20
+MAX_SCENARIOS = 1000
 
 
 @dataclass(frozen=True)
 class AnswerRow:
-    """One row of the answers file; ``line`` is its line number (the header is line 1)."""
+    """One row of the answers file; ``line`` is the line it starts on (the header is line 1)."""
 
     line: int
     participant: str
@@ -103,51 +119,105 @@ def read_answers(path: str | Path) -> Answers:
         Naming the file, the row (line number) and column, the bad value and what is allowed.
     """
     path = Path(path)
+    if path.is_dir():
+        raise AnswersError(f"{path}: a folder; allowed: an answers file (CSV)")
     if not path.is_file():
         raise AnswersError(f"{path}: no such answers file")
     try:
-        with open(path, newline="", encoding="utf-8-sig") as handle:
-            reader = csv.reader(handle)
-            # line_num: the line a row ends on, which is its line unless a quoted cell spans
-            # several; the number a person finds in an editor.
-            numbered = [(reader.line_num, row) for row in reader]
-    except UnicodeDecodeError:
-        raise AnswersError(f"{path}: not a UTF-8 text file") from None
-    except csv.Error as exc:
-        raise AnswersError(f"{path}: not a readable CSV file: {exc}") from None
-    numbered = [(line, row) for line, row in numbered if any(cell.strip() for cell in row)]
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_BYTES + 1)  # no more: a huge file is not read whole
+    except OSError as exc:
+        raise AnswersError(f"{path}: cannot read it ({exc.strerror})") from None
+    if len(data) > MAX_BYTES:
+        raise AnswersError(f"{path}: over {MAX_BYTES:,} bytes; allowed: an answers file of at "
+                           f"most {MAX_BYTES:,} bytes (some 100,000 rows of a few ratings)")
+    numbered = [(start, end, row) for start, end, row in _csv_rows(path, _text(path, data))
+                if any(cell.strip() for cell in row)]
     if not numbered:
         raise AnswersError(f"{path}: the file is empty; it needs a header row "
                            f"({', '.join(REQUIRED_COLUMNS)}, ratings...) and answers")
-    (_, header), body = numbered[0], numbered[1:]
+    (_, _, header), body = numbered[0], numbered[1:]
     columns = [cell.strip() for cell in header]
     questions, scales = _check_header(path, columns)
     if not body:
         raise AnswersError(f"{path}: the header has no answer rows below it")
-    rows = [_parse_row(path, line, columns, cells) for line, cells in body]
+    rows = [_parse_row(path, start, end, columns, cells) for start, end, cells in body]
     _check_rows(path, rows)
     return Answers(str(path), tuple(rows), questions, scales)
 
 
+def _text(path: Path, data: bytes) -> str:
+    """``data`` as text: UTF-8 (a leading BOM, as Excel's "CSV UTF-8" writes, dropped), no NUL."""
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = _line_number(exc.object[:exc.start].decode("utf-8"))
+        raise AnswersError(f"{path}: row {line}: byte {exc.object[exc.start]:#04x} is not "
+                           "UTF-8; allowed: a UTF-8 text file (save it as CSV UTF-8)") from None
+    if "\0" in text:  # csv reads NUL as a character; it means a UTF-16 or binary file
+        line = _line_number(text[:text.index("\0")])
+        raise AnswersError(f"{path}: row {line}: a NUL character; allowed: a UTF-8 text file "
+                           "(a file saved as UTF-16 has them: save it as CSV UTF-8)")
+    return text
+
+
+def _line_number(before: str) -> int:
+    """The line of the character after ``before``: lines end as csv ends them (\\n, \\r\\n, \\r)."""
+    return before.count("\n") + before.count("\r") - before.count("\r\n") + 1
+
+
+def _csv_rows(path: Path, text: str) -> list[tuple[int, int, list[str]]]:
+    """``(first line, last line, cells)`` of every record of ``text``; the lines differ where a
+    quoted cell spans several."""
+    reader = csv.reader(io.StringIO(text, newline=""), strict=True)
+    rows, start = [], 1
+    try:
+        for cells in reader:
+            rows.append((start, reader.line_num, cells))
+            start = reader.line_num + 1
+    except csv.Error as exc:
+        # strict: a quote left open reads the rest of the file as one cell, which ends in
+        # "unexpected end of data" or, past the csv module's cell limit, "field larger than
+        # field limit"; name the row the quote opens on, not the line the reader gave up on.
+        spans = reader.line_num > start
+        if "end of data" in str(exc) or (spans and "field limit" in str(exc)):
+            raise AnswersError(f"{path}: row {start}: unterminated quote: the quote (\") that "
+                               "opens a cell on this row is still open at line "
+                               f"{reader.line_num}; allowed: every quoted cell closed "
+                               "(\"a, b\"), a quote inside one doubled (\"\")") from None
+        if "field limit" in str(exc):
+            raise AnswersError(f"{path}: row {start}: a cell over {csv.field_size_limit():,} "
+                               "characters; allowed: shorter cells") from None
+        raise AnswersError(f"{path}: row {start}: not valid CSV ({exc}); allowed: a cell "
+                           "quoted whole (\"a, b\"), a quote inside one doubled (\"\")") from None
+    return rows
+
+
 def _check_header(path: Path, columns: list[str]) -> tuple[tuple[str, ...], dict]:
+    if len(columns) > MAX_COLUMNS:
+        raise AnswersError(f"{path}: header: {len(columns)} columns; allowed: at most "
+                           f"{MAX_COLUMNS}")
+    first: dict[str, int] = {}
     for i, name in enumerate(columns):
-        if columns.index(name) != i:
-            raise AnswersError(f"{path}: header: column {name!r} appears twice (columns "
-                               f"{columns.index(name) + 1} and {i + 1}); names must be unique")
+        if name in first:
+            raise AnswersError(f"{path}: header: column {_show(name)} appears twice (columns "
+                               f"{first[name] + 1} and {i + 1}); names must be unique")
+        first[name] = i
     missing = [c for c in REQUIRED_COLUMNS if c not in columns]
     if missing:
         raise AnswersError(f"{path}: header: missing column {missing[0]!r}; required: "
                            f"{', '.join(REQUIRED_COLUMNS)}, then rating columns; got: "
-                           f"{', '.join(columns)}")
+                           f"{_clip(', '.join(columns))}")
     questions, items = [], {}
     for name in columns:
         if name in REQUIRED_COLUMNS:
             continue
         match = _RATING_NAME.fullmatch(name)
         if match is None:
-            raise AnswersError(f"{path}: header: column {name!r}: not a rating name; allowed: "
-                               "letters, digits and _ starting with a letter (a question such "
-                               "as q2), or SCALE.N for item N of a scale (likability.1)")
+            raise AnswersError(f"{path}: header: column {_show(name)}: not a rating name; "
+                               "allowed: letters, digits and _ starting with a letter (a "
+                               "question such as q2), or SCALE.N for item N (up to 3 digits) "
+                               "of a scale (likability.1)")
         scale, item = match.groups()
         if item is None:
             questions.append(name)
@@ -165,11 +235,14 @@ def _check_header(path: Path, columns: list[str]) -> tuple[tuple[str, ...], dict
     return tuple(questions), scales
 
 
-def _parse_row(path: Path, line: int, columns: list[str], cells: list[str]) -> AnswerRow:
+def _parse_row(path: Path, line: int, end: int, columns: list[str], cells: list[str]
+               ) -> AnswerRow:
     where = f"{path}: row {line}"
     if len(cells) != len(columns):
-        raise AnswersError(f"{where}: got {len(cells)} cells; the header has {len(columns)} "
-                           f"columns ({', '.join(columns)})")
+        # a quoted cell that spans lines, most likely a quote closed on a later row by mistake
+        spans = f" (a quoted cell runs from this row to line {end})" if end > line else ""
+        raise AnswersError(f"{where}: got {len(cells)} cells{spans}; the header has "
+                           f"{len(columns)} columns ({_clip(', '.join(columns))})")
     values = dict(zip(columns, (cell.strip() for cell in cells)))
     for name in REQUIRED_COLUMNS:
         if not values[name]:
@@ -184,9 +257,10 @@ def _parse_row(path: Path, line: int, columns: list[str], cells: list[str]) -> A
         if not text:
             ratings[name] = None
             continue
-        if not re.fullmatch(r"[+-]?[0-9]+", text) or not (RATING_MIN <= int(text) <= RATING_MAX):
-            raise AnswersError(f"{where}: column {name!r}: got {text!r}; allowed: an integer "
-                               f"from {RATING_MIN} to {RATING_MAX}, or empty if not asked")
+        if not _RATING.fullmatch(text) or not RATING_MIN <= int(text) <= RATING_MAX:
+            raise AnswersError(f"{where}: column {name!r}: got {_show(text)}; allowed: an "
+                               f"integer from {RATING_MIN} to {RATING_MAX}, or empty if not "
+                               "asked")
         ratings[name] = int(text)
     return AnswerRow(line, values["participant"], values["condition"], values["scenario"],
                      values["true_map"], values["q1_answer"], ratings)
@@ -195,19 +269,39 @@ def _parse_row(path: Path, line: int, columns: list[str], cells: list[str]) -> A
 def _check_rows(path: Path, rows: list[AnswerRow]) -> None:
     seen: dict[tuple[str, str], int] = {}
     truth: dict[str, AnswerRow] = {}
+    conditions: set[str] = set()
     for row in rows:
         key = (row.participant, row.scenario)
         if key in seen:
-            raise AnswersError(f"{path}: row {row.line}: participant {row.participant!r} "
-                               f"answers scenario {row.scenario!r} again (first in row "
+            raise AnswersError(f"{path}: row {row.line}: participant {_show(row.participant)} "
+                               f"answers scenario {_show(row.scenario)} again (first in row "
                                f"{seen[key]}); allowed: one row per participant and scenario")
         seen[key] = row.line
         first = truth.setdefault(row.scenario, row)
         if row.true_map != first.true_map:
             raise AnswersError(f"{path}: row {row.line}: column 'true_map': got "
-                               f"{row.true_map!r}, but row {first.line} gives scenario "
-                               f"{row.scenario!r} the true map {first.true_map!r}; a "
+                               f"{_show(row.true_map)}, but row {first.line} gives scenario "
+                               f"{_show(row.scenario)} the true map {_show(first.true_map)}; a "
                                "scenario has one true map")
+        conditions.add(row.condition)
+        for column, count, limit in (("condition", len(conditions), MAX_CONDITIONS),
+                                     ("scenario", len(truth), MAX_SCENARIOS)):
+            if count > limit:
+                raise AnswersError(f"{path}: row {row.line}: column {column!r}: "
+                                   f"{_show(getattr(row, column))} makes {count} different "
+                                   f"{column}s; allowed: at most {limit}")
+
+
+def _show(value: object, limit: int = 40) -> str:
+    """``repr(value)``, cut to about ``limit`` characters: an error stays one short line."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(str(value))} characters)"
+
+
+def _clip(text: str, limit: int = 200) -> str:
+    return text if len(text) <= limit else f"{text[:limit]}..."
 
 
 def analyze_answers(answers: Answers, confidence: float = 0.95) -> dict[str, Any]:
@@ -244,11 +338,14 @@ def analyze_answers(answers: Answers, confidence: float = 0.95) -> dict[str, Any
         interval = "wilson" if measure == ACCURACY else "t"
         table_1[measure] = (compare_with_best(ordered, confidence, interval).to_dict()
                             if ordered else None)
+    # one pass over the rows: filtering them per (condition, scenario) is quadratic
+    correct: dict[str, dict[str, list[bool]]] = {}
+    for row in rows:
+        correct.setdefault(row.condition, {}).setdefault(row.scenario, []).append(row.correct)
     table_4 = {
-        condition: {
-            scenario: {"accuracy": float(np.mean([r.correct for r in cell])), "n": len(cell)}
-            for scenario in answers.scenarios
-            if (cell := [r for r in rows if r.condition == condition and r.scenario == scenario])}
+        condition: {scenario: {"accuracy": float(np.mean(cell)), "n": len(cell)}
+                    for scenario in answers.scenarios
+                    if (cell := correct[condition].get(scenario))}
         for condition in answers.conditions}
     scales = {}
     for scale, items in answers.scales.items():

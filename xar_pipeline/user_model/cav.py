@@ -17,7 +17,6 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from sklearn.linear_model import LogisticRegression
 
 from xar_pipeline.envs.keydoor import (
     ACTION_NAMES,
@@ -43,8 +42,15 @@ class Query:
         return {"state": list(self.state), "action": self.action}
 
 
+#: A query longer than this is refused before it is matched: a real one is about 60 characters.
+MAX_QUERY_LENGTH = 200
+#: Digits allowed in a coordinate (a room is at most 32 cells wide); checked before int(), which
+#: refuses more than 4,300 digits with a ValueError.
+MAX_COORDINATE_DIGITS = 3
+
 _TEXT = re.compile(
-    r"^\s*(?:why\s+not\s+)?(?P<action>\w+)\s+at\s+\(\s*(?P<x>-?\d+)\s*,\s*(?P<y>-?\d+)\s*\)"
+    r"^\s*(?:why\s+not\s+)?(?P<action>\w+)\s+at\s+"
+    r"\(\s*(?P<x>-?[0-9]+)\s*,\s*(?P<y>-?[0-9]+)\s*\)"
     r"(?:\s*,?\s*facing\s+(?P<dir>\w+))?"
     r"(?P<rest>(?:\s*,?\s*(?:with\s+the\s+key|door\s+open))*)\s*\??\s*$", re.IGNORECASE)
 
@@ -53,8 +59,16 @@ def parse_query(text: str, layout: KeyDoorLayout) -> Query:
     """Read a short text query, e.g. ``"why not left at (1,3) facing east?"``.
 
     Optional words: ``with the key`` (key 1 held), ``door open``. The query is checked against
-    ``layout`` (:func:`check_query`).
+    ``layout`` (:func:`check_query`). Any text is safe to pass: a wrong one, an overlong one
+    (over :data:`MAX_QUERY_LENGTH` characters) or one with an overlong number raises
+    :class:`QueryError`.
     """
+    if not isinstance(text, str):
+        raise QueryError(f"query {_show(text)}: a {type(text).__name__}, not a text; allowed: "
+                         "a text such as 'why not left at (1,3) facing east?'")
+    if len(text) > MAX_QUERY_LENGTH:
+        raise QueryError(f"query {_show(text)}: too long; allowed: at most "
+                         f"{MAX_QUERY_LENGTH} characters")
     match = _TEXT.match(text)
     if not match:
         raise QueryError(f"query {text!r}: expected e.g. 'why not left at (1,3) facing east "
@@ -64,10 +78,23 @@ def parse_query(text: str, layout: KeyDoorLayout) -> Query:
     if direction not in DIRECTION_NAMES:
         raise QueryError(f"query {text!r}: direction {direction!r} is not one of "
                          f"{', '.join(DIRECTION_NAMES)}")
+    for axis in ("x", "y"):
+        if len(match[axis].lstrip("-")) > MAX_COORDINATE_DIGITS:
+            raise QueryError(f"query {_show(text)}: {axis} = {_show(match[axis])} has "
+                             f"{len(match[axis].lstrip('-'))} digits; allowed: a cell of the "
+                             f"{layout.size}x{layout.size} grid, 0..{layout.size - 1}")
     rest = " ".join(match["rest"].lower().split())
     state = (int(match["x"]), int(match["y"]), DIRECTION_NAMES.index(direction),
              1 if "with the key" in rest else 0, 1 if "door open" in rest else 0)
     return check_query(Query(state, match["action"].lower()), layout)
+
+
+def _show(value: object, limit: int = 40) -> str:
+    """``repr(value)``, cut to about ``limit`` characters: an error stays one short line."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(str(value))} characters)"
 
 
 def check_query(query: Query, layout: KeyDoorLayout) -> Query:
@@ -156,6 +183,8 @@ def concept_activation_vector(embeddings: np.ndarray, labels: np.ndarray,
     concept, pointing toward those with it. All alike: no direction (zeros)."""
     if labels.all() or not labels.any():
         return np.zeros(embeddings.shape[1])
+    from sklearn.linear_model import LogisticRegression  # here: `xar validate` parses queries
+
     classifier = LogisticRegression(C=1.0, max_iter=1000, random_state=seed)
     classifier.fit(embeddings, labels.astype(int))
     normal = classifier.coef_[0]

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import io
+import re
+import warnings
 from pathlib import Path
 from xml.etree.ElementTree import ParseError
+from xml.parsers import expat
 
 import networkx as nx
 
@@ -12,6 +16,19 @@ from xar_pipeline.errors import RunFolderError
 from xar_pipeline.types import State, WorldModel
 from xar_pipeline.world_model.build import n_transitions
 from xar_pipeline.world_model.compare import compare_world_models
+
+
+#: The largest GraphML file read, about 450,000 transitions (a 7x7 room's ideal model is 216 KB):
+#: networkx holds the whole document in memory.
+MAX_BYTES = 100_000_000
+#: A node id: integers joined by commas, each bounded before int() (which refuses more than
+#: 4,300 digits with a ValueError).
+_STATE_ID = re.compile(r"-?[0-9]{1,9}(?:,-?[0-9]{1,9})*")
+#: What networkx's GraphML reader raises on a malformed document besides its own errors: a
+#: value of the wrong type, a missing attribute (None.get), a key it does not know, group nodes
+#: nested too deep for its recursion.
+_READ_ERRORS = (ParseError, expat.ExpatError, nx.NetworkXError, ValueError, KeyError, TypeError,
+                AttributeError, RecursionError)
 
 
 def state_id(state: State) -> str:
@@ -38,18 +55,79 @@ def load_world_model(path: str | Path) -> WorldModel:
         If the file is missing or is not a world model GraphML file.
     """
     path = Path(path)
+    if path.is_dir():
+        raise RunFolderError(f"{path}: a folder; allowed: a world model GraphML file")
     if not path.is_file():
         raise RunFolderError(f"{path}: no such world model file")
     try:
-        graph = nx.read_graphml(path, force_multigraph=True)
-        graph = nx.relabel_nodes(graph, parse_state_id, copy=True)
-    except (ParseError, nx.NetworkXError, ValueError, KeyError) as exc:
-        raise RunFolderError(f"{path}: not a readable world model GraphML file ({exc}); "
-                             "delete it and run again to rebuild it") from None
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_BYTES + 1)  # no more: a huge file is not read whole
+    except OSError as exc:
+        raise RunFolderError(f"{path}: cannot read it ({exc.strerror})") from None
+    if len(data) > MAX_BYTES:
+        raise RunFolderError(f"{path}: over {MAX_BYTES:,} bytes; allowed: a world model "
+                             f"GraphML file of at most {MAX_BYTES:,} bytes")
+    try:
+        _refuse_doctype(path, data)
+        # networkx warns of GraphML features it ignores (ports, untyped keys); the checks
+        # below decide whether the file is a world model
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            graph = nx.read_graphml(io.BytesIO(data), force_multigraph=True, edge_key_type=str)
+    except _READ_ERRORS as exc:
+        raise RunFolderError(f"{path}: not a readable world model GraphML file "
+                             f"({_clip(str(exc))}); delete it and run again to rebuild it"
+                             ) from None
+    _check_world_model(path, graph)
+    graph = nx.relabel_nodes(graph, parse_state_id, copy=True)
     # networkx's reader adds these GraphML bookkeeping entries; they were not in the model.
     graph.graph.pop("node_default", None)
     graph.graph.pop("edge_default", None)
     return graph
+
+
+def _refuse_doctype(path: Path, data: bytes) -> None:
+    """Refuse a document type declaration, which is where XML entities are declared: xar's
+    GraphML has none, so no entity is ever expanded, whatever the expat version (2.4 and
+    later stop a "billion laughs" expansion with an error; older ones expand it)."""
+    def refuse(name, *_):
+        raise RunFolderError(f"{path}: a document type declaration (<!DOCTYPE {_clip(name)} "
+                             "...>); allowed: GraphML without one (entities are not expanded)")
+
+    parser = expat.ParserCreate()
+    parser.StartDoctypeDeclHandler = refuse
+    parser.Parse(data, True)  # a malformed document raises ExpatError, naming line and column
+
+
+def _check_world_model(path: Path, graph: nx.MultiGraph) -> None:
+    """What the rest of xar relies on: a directed graph, states as node ids, actions as keys."""
+    if not graph.is_directed():
+        raise RunFolderError(f"{path}: an undirected graph; allowed: a directed one (<graph "
+                             "edgedefault=\"directed\">), as save_world_model writes")
+    for node in graph.nodes:
+        if not _STATE_ID.fullmatch(node):
+            # networkx names a missing id "None"
+            hint = (" (a node without id, or an edge without source or target)"
+                    if node == "None" else "")
+            raise RunFolderError(f"{path}: node id {_show(node)}{hint}: not a state; allowed: "
+                                 "integers of up to 9 digits joined by commas, e.g. '1,2,0,0,0'")
+    for source, target, key in graph.edges(keys=True):
+        if not isinstance(key, str) or not key:
+            raise RunFolderError(f"{path}: edge {_show(source)} -> {_show(target)}: no id; "
+                                 "allowed: the action's name as the edge's id (<edge "
+                                 "id=\"left\" ...>)")
+
+
+def _show(value: object, limit: int = 40) -> str:
+    """``repr(value)``, cut to about ``limit`` characters: an error stays one short line."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(str(value))} characters)"
+
+
+def _clip(text: str, limit: int = 200) -> str:
+    return text if len(text) <= limit else f"{text[:limit]}..."
 
 
 def save_world_models(learned: WorldModel, ideal: WorldModel, out: str | Path, prefix: str
