@@ -179,7 +179,7 @@ YAMLISH = st.lists(st.sampled_from([
 ]), max_size=40).map("".join)
 
 
-@FUZZ
+@settings(FUZZ, max_examples=300)
 @given(text=st.text(max_size=300) | YAMLISH)
 def test_random_manifest_text(folder, text):
     path = folder / "random.yaml"
@@ -187,7 +187,7 @@ def test_random_manifest_text(folder, text):
     ends_cleanly("manifest (random text)", load_manifest, path)
 
 
-@settings(FUZZ, max_examples=80)
+@settings(FUZZ, max_examples=300)
 @given(data=st.data())
 def test_mutated_manifests(folder, data):
     path = folder / "mutated.yaml"

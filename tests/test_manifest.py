@@ -104,6 +104,12 @@ def alias_bomb(levels: int) -> str:
     ("name: t\nseed: 1\nseed: 2\n", r"line 3: key 'seed' appears twice in one mapping"),
     ("name: t\nenv: {size: 7, size: 9}\n", r"line 2: key 'size' appears twice"),
     ("name: t\nseed: " + "1" * 5000 + "\n", r"line 2: an integer of 5000 digits; allowed: at most 18"),
+    ("name: t\nseed: !!int x\n", r"line 2: cannot read 'x' as int"),
+    ("name: t\nseed: 2001-13-45\n", r"line 2: cannot read '2001-13-45' as timestamp \(month"),
+    ("name: t\nseed: !!set [1]\n", r"line 2, column 7: expected a mapping node"),
+    ("name: t\nx: !!python/object/apply:os.system ['true']\n",
+     r"could not determine a constructor for the tag"),
+    ("name: '\n", r"not valid YAML: line 2, column 1: while scanning a quoted scalar"),
 ])
 def test_hostile_yaml_is_refused_quickly_naming_the_line(tmp_path, text, message):
     path = tmp_path / "m.yaml"
@@ -111,6 +117,7 @@ def test_hostile_yaml_is_refused_quickly_naming_the_line(tmp_path, text, message
     with pytest.raises(ManifestError, match=message) as error:
         load_manifest(path)
     assert len(str(error.value)) < 300  # the message never quotes an expanded value
+    assert "\n" not in str(error.value)  # the CLI prints it as one line
 
 
 def test_a_huge_file_is_refused_before_it_is_read(tmp_path):
@@ -165,7 +172,7 @@ def test_the_weight_estimate_is_what_sb3_builds():
     from xar_pipeline.agents.ppo import PPOAgent, make_vec_env
     from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout, keydoor_spaces
 
-    m = parse_manifest(manifest(training={"net_arch": [16, 8]}))
+    m = parse_manifest(manifest(training={"net_arch": [16, 8], "n_steps": 128, "batch_size": 64}))
     room = KeyDoorLayout(7, ((1, 4),), (3, 2))
     agent = PPOAgent.create(make_vec_env(lambda _: KeyDoorEnv(layouts=[room]), 1, 0), m.training, 0)
     built = sum(p.numel() for p in agent.model.policy.parameters())

@@ -199,7 +199,7 @@ def read_yaml(path: Path) -> Any:
     try:
         loader = _ManifestLoader(text, str(path))  # refuses control characters already
     except yaml.YAMLError as exc:
-        raise ManifestError(f"{path}: not valid YAML: {exc}") from None
+        raise ManifestError(f"{path}: not valid YAML: {_one_line(exc)}") from None
     try:
         node = loader.get_single_node()
         if node is None:
@@ -207,9 +207,19 @@ def read_yaml(path: Path) -> Any:
         _count_nodes(node, {}, set(), loader.source)
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
-        raise ManifestError(f"{path}: not valid YAML: {exc}") from None
+        raise ManifestError(f"{path}: not valid YAML: {_one_line(exc)}") from None
     finally:
         loader.dispose()
+
+
+def _one_line(error: yaml.YAMLError) -> str:
+    """PyYAML's message (several lines, with a caret under the text) as one line."""
+    mark = getattr(error, "problem_mark", None) or getattr(error, "context_mark", None)
+    words = [getattr(error, "context", None), getattr(error, "problem", None)]
+    problem = "; ".join(w for w in words if w)
+    if not problem or mark is None:  # a reader error: its first line says it all
+        return str(error).splitlines()[0]
+    return f"line {mark.line + 1}, column {mark.column + 1}: {problem}"
 
 
 class _ManifestLoader(yaml.SafeLoader):
@@ -231,7 +241,20 @@ class _ManifestLoader(yaml.SafeLoader):
         finally:
             self.depth -= 1
 
+    def construct_object(self, node, deep=False):
+        # An explicit tag (`!!int x`, `!!set [1]`) or a date that is not one (`2001-13-45`)
+        # makes PyYAML's constructors raise what they meet; the line is what the user needs.
+        try:
+            return super().construct_object(node, deep)
+        except (ValueError, TypeError, IndexError, KeyError, AttributeError) as exc:
+            raise ManifestError(f"{self.source}: line {node.start_mark.line + 1}: cannot read "
+                                f"{shown(node.value)} as {node.tag.rsplit(':', 1)[-1]} "
+                                f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
+                                ) from None
+
     def construct_mapping(self, node, deep=False):
+        if not isinstance(node, yaml.MappingNode):
+            return super().construct_mapping(node, deep)  # which says what it expected
         seen = set()
         for key_node, _ in node.value:
             if key_node.tag == "tag:yaml.org,2002:merge":
