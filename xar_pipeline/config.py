@@ -70,8 +70,8 @@ def convert(value: Any, hint: Any, where: str, source: str) -> Any:
         key_hint, value_hint = typing.get_args(hint)
         if not isinstance(value, dict):
             fail("a mapping")
-        return {convert(k, key_hint, f"{where}.{k}", source):
-                convert(v, value_hint, f"{where}.{k}", source) for k, v in value.items()}
+        return {convert(k, key_hint, f"{where}.{_key(k)}", source):
+                convert(v, value_hint, f"{where}.{_key(k)}", source) for k, v in value.items()}
     if origin is tuple:
         args = typing.get_args(hint)
         if not isinstance(value, (list, tuple)):
@@ -109,7 +109,7 @@ def _convert_section(data: dict, cls: type, where: str, source: str) -> Any:
         if key not in fields:
             close = difflib.get_close_matches(str(key), fields, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ManifestError(f"{source}: {prefix}{key}: unknown key{hint}; allowed: "
+            raise ManifestError(f"{source}: {prefix}{_key(key)}: unknown key{hint}; allowed: "
                                 f"{', '.join(fields)}")
     hints = typing.get_type_hints(cls)
     values = {}
@@ -162,6 +162,12 @@ def shown(value: Any) -> str:
     short.maxlevel, short.maxstring, short.maxother, short.maxlong = 3, 60, 60, 40
     short.maxlist = short.maxtuple = short.maxdict = 6
     return short.repr(value)
+
+
+def _key(key: Any) -> str:
+    """A key as a field path shows it (``env.size``), cut short like :func:`shown`."""
+    text = str(key)
+    return text if len(text) <= 60 else f"{text[:28]}...{text[-28:]}"
 
 
 def unique_names(names: list[str], where: str, source: str) -> None:
