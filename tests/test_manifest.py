@@ -138,14 +138,14 @@ def test_anchors_and_merge_keys_within_limits_still_work(tmp_path):
 
 @pytest.mark.parametrize("data, message", [
     ({"name": "t", "scenarios": [{**SCENARIO, "id": "s" * 65}]},
-     r"scenarios\[0\]\.id: got 's+\.\.\.s+'; allowed: .* at most 64 characters"),
+     r"scenarios\[0\]\.id: got 's+\.\.\. \(65 characters\); allowed: .* at most 64 characters"),
     # a dot could make an id plus xar's suffix another id's file: s1 + _start.png
     ({"name": "t", "scenarios": [{**SCENARIO, "id": "s1_start.png"}]},
      r"scenarios\[0\]\.id: got 's1_start\.png'; allowed: letters, digits, _ and -"),
     ({"name": "t", "scenarios": [SCENARIO, {**SCENARIO, "id": "S"}]},
      r"scenarios\[1\]\.id: got 'S', which scenarios\[0\]\.id already uses \('s'\); each must "
      r"be unique, ignoring case"),
-    ({"name": "t" * 201, "scenarios": [SCENARIO]}, r"name: got 'tt+\.\.\.t+' \(201 characters\)"),
+    ({"name": "t" * 201, "scenarios": [SCENARIO]}, r"name: got 't+\.\.\. \(201 characters\); allowed: at most 200 characters"),
     ({"name": "t"}, r"scenarios: missing or empty; a key/door run explains at least one"),
     (manifest(env={"size": 32, "n_keys": 3}),
      r"env: size 32 with n_keys 3 means 22,148,842,800 key and door placements"),
@@ -159,7 +159,7 @@ def test_what_a_run_would_need_is_checked_by_validate(data, message):
 
 
 @pytest.mark.parametrize("users, message", [
-    ([{"name": "u" * 65, "favourite": ["shake"]}], r"users\[0\]\.name: got 'u+\.\.\.u+'"),
+    ([{"name": "u" * 65, "favourite": ["shake"]}], r"users\[0\]\.name: got 'u+\.\.\. \(65 characters\)"),
     ([{"name": "Ann", "favourite": ["shake"]}, {"name": "ann", "favourite": ["turn"]}],
      r"users\[1\]\.name: got 'ann', which users\[0\]\.name already uses \('Ann'\)"),
 ])

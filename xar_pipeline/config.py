@@ -19,7 +19,6 @@ import dataclasses
 import difflib
 import math
 import re
-import reprlib
 import types
 import typing
 from dataclasses import dataclass, field
@@ -28,7 +27,7 @@ from typing import Any, Union
 
 import yaml
 
-from xar_pipeline.errors import ManifestError
+from xar_pipeline.errors import ManifestError, clipped, shown
 
 #: the metadata of a field whose value names files (a scenario id, a user name): letters,
 #: digits, ``_`` and ``-``, at most 64 characters. No dot, so that no id plus the suffix xar
@@ -133,8 +132,8 @@ def _check_bounds(value: Any, meta: typing.Mapping, where: str, source: str) -> 
             _check_bounds(item, meta, f"{where}[{i}]", source)
         return
     if "max_length" in meta and len(value) > meta["max_length"]:
-        raise ManifestError(f"{source}: {where}: got {shown(value)} ({len(value)} characters); "
-                            f"allowed: at most {meta['max_length']} characters")
+        raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: at most "
+                            f"{meta['max_length']} characters")
     if "pattern" in meta and not re.fullmatch(meta["pattern"], value):
         raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: "
                             f"{meta['pattern_text']}")
@@ -156,18 +155,9 @@ def plain(value: Any) -> Any:
     return value
 
 
-def shown(value: Any) -> str:
-    """``repr(value)``, cut short: an error message quotes the value, not all of it."""
-    short = reprlib.Repr()  # keyword arguments only from Python 3.12
-    short.maxlevel, short.maxstring, short.maxother, short.maxlong = 3, 60, 60, 40
-    short.maxlist = short.maxtuple = short.maxdict = 6
-    return short.repr(value)
-
-
 def _key(key: Any) -> str:
-    """A key as a field path shows it (``env.size``), cut short like :func:`shown`."""
-    text = str(key)
-    return text if len(text) <= 60 else f"{text[:28]}...{text[-28:]}"
+    """A key as a field path shows it (``env.size``), cut short."""
+    return clipped(str(key), 60)
 
 
 def unique_names(names: list[str], where: str, source: str) -> None:

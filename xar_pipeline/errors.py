@@ -7,6 +7,20 @@ as is, without a traceback.
 from __future__ import annotations
 
 
+def shown(value: object, limit: int = 40) -> str:
+    """``repr(value)`` cut to about ``limit`` characters, the one way an error quotes what the
+    user gave: a 5,000-digit number or a huge value keeps the message one short line."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}... ({len(str(value))} characters)"
+
+
+def clipped(text: str, limit: int = 200) -> str:
+    """``text`` (a library's reason, a list of names) cut to ``limit`` characters."""
+    return text if len(text) <= limit else f"{text[:limit]}..."
+
+
 class XarError(Exception):
     """Base class of every error the user can fix by changing their input."""
 

@@ -54,7 +54,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from xar_pipeline.errors import AnswersError
+from xar_pipeline.errors import AnswersError, clipped, shown
 from xar_pipeline.evaluation.statistics import compare_with_best, cronbach_alpha
 
 REQUIRED_COLUMNS = ("participant", "condition", "scenario", "true_map", "q1_answer")
@@ -200,21 +200,21 @@ def _check_header(path: Path, columns: list[str]) -> tuple[tuple[str, ...], dict
     first: dict[str, int] = {}
     for i, name in enumerate(columns):
         if name in first:
-            raise AnswersError(f"{path}: header: column {_show(name)} appears twice (columns "
+            raise AnswersError(f"{path}: header: column {shown(name)} appears twice (columns "
                                f"{first[name] + 1} and {i + 1}); names must be unique")
         first[name] = i
     missing = [c for c in REQUIRED_COLUMNS if c not in columns]
     if missing:
         raise AnswersError(f"{path}: header: missing column {missing[0]!r}; required: "
                            f"{', '.join(REQUIRED_COLUMNS)}, then rating columns; got: "
-                           f"{_clip(', '.join(columns))}")
+                           f"{clipped(', '.join(columns))}")
     questions, items = [], {}
     for name in columns:
         if name in REQUIRED_COLUMNS:
             continue
         match = _RATING_NAME.fullmatch(name)
         if match is None:
-            raise AnswersError(f"{path}: header: column {_show(name)}: not a rating name; "
+            raise AnswersError(f"{path}: header: column {shown(name)}: not a rating name; "
                                "allowed: letters, digits and _ starting with a letter (a "
                                "question such as q2), or SCALE.N for item N (up to 3 digits) "
                                "of a scale (likability.1)")
@@ -242,7 +242,7 @@ def _parse_row(path: Path, line: int, end: int, columns: list[str], cells: list[
         # a quoted cell that spans lines, most likely a quote closed on a later row by mistake
         spans = f" (a quoted cell runs from this row to line {end})" if end > line else ""
         raise AnswersError(f"{where}: got {len(cells)} cells{spans}; the header has "
-                           f"{len(columns)} columns ({_clip(', '.join(columns))})")
+                           f"{len(columns)} columns ({clipped(', '.join(columns))})")
     values = dict(zip(columns, (cell.strip() for cell in cells)))
     for name in REQUIRED_COLUMNS:
         if not values[name]:
@@ -258,7 +258,7 @@ def _parse_row(path: Path, line: int, end: int, columns: list[str], cells: list[
             ratings[name] = None
             continue
         if not _RATING.fullmatch(text) or not RATING_MIN <= int(text) <= RATING_MAX:
-            raise AnswersError(f"{where}: column {name!r}: got {_show(text)}; allowed: an "
+            raise AnswersError(f"{where}: column {name!r}: got {shown(text)}; allowed: an "
                                f"integer from {RATING_MIN} to {RATING_MAX}, or empty if not "
                                "asked")
         ratings[name] = int(text)
@@ -273,35 +273,23 @@ def _check_rows(path: Path, rows: list[AnswerRow]) -> None:
     for row in rows:
         key = (row.participant, row.scenario)
         if key in seen:
-            raise AnswersError(f"{path}: row {row.line}: participant {_show(row.participant)} "
-                               f"answers scenario {_show(row.scenario)} again (first in row "
+            raise AnswersError(f"{path}: row {row.line}: participant {shown(row.participant)} "
+                               f"answers scenario {shown(row.scenario)} again (first in row "
                                f"{seen[key]}); allowed: one row per participant and scenario")
         seen[key] = row.line
         first = truth.setdefault(row.scenario, row)
         if row.true_map != first.true_map:
             raise AnswersError(f"{path}: row {row.line}: column 'true_map': got "
-                               f"{_show(row.true_map)}, but row {first.line} gives scenario "
-                               f"{_show(row.scenario)} the true map {_show(first.true_map)}; a "
+                               f"{shown(row.true_map)}, but row {first.line} gives scenario "
+                               f"{shown(row.scenario)} the true map {shown(first.true_map)}; a "
                                "scenario has one true map")
         conditions.add(row.condition)
         for column, count, limit in (("condition", len(conditions), MAX_CONDITIONS),
                                      ("scenario", len(truth), MAX_SCENARIOS)):
             if count > limit:
                 raise AnswersError(f"{path}: row {row.line}: column {column!r}: "
-                                   f"{_show(getattr(row, column))} makes {count} different "
+                                   f"{shown(getattr(row, column))} makes {count} different "
                                    f"{column}s; allowed: at most {limit}")
-
-
-def _show(value: object, limit: int = 40) -> str:
-    """``repr(value)``, cut to about ``limit`` characters: an error stays one short line."""
-    text = repr(value)
-    if len(text) <= limit:
-        return text
-    return f"{text[:limit]}... ({len(str(value))} characters)"
-
-
-def _clip(text: str, limit: int = 200) -> str:
-    return text if len(text) <= limit else f"{text[:limit]}..."
 
 
 def analyze_answers(answers: Answers, confidence: float = 0.95) -> dict[str, Any]:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from xar_pipeline.config import convert, read_yaml, shown
-from xar_pipeline.errors import ManifestError
+from xar_pipeline.config import convert, read_yaml
+from xar_pipeline.errors import ManifestError, shown
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ from xar_pipeline.envs.keydoor import (
     cell_at,
     transition,
 )
-from xar_pipeline.errors import QueryError
+from xar_pipeline.errors import QueryError, shown
 from xar_pipeline.types import State
 from xar_pipeline.world_model import enumerate_world_model
 
@@ -64,10 +64,10 @@ def parse_query(text: str, layout: KeyDoorLayout) -> Query:
     :class:`QueryError`.
     """
     if not isinstance(text, str):
-        raise QueryError(f"query {_show(text)}: a {type(text).__name__}, not a text; allowed: "
+        raise QueryError(f"query {shown(text)}: a {type(text).__name__}, not a text; allowed: "
                          "a text such as 'why not left at (1,3) facing east?'")
     if len(text) > MAX_QUERY_LENGTH:
-        raise QueryError(f"query {_show(text)}: too long; allowed: at most "
+        raise QueryError(f"query {shown(text)}: too long; allowed: at most "
                          f"{MAX_QUERY_LENGTH} characters")
     match = _TEXT.match(text)
     if not match:
@@ -80,21 +80,13 @@ def parse_query(text: str, layout: KeyDoorLayout) -> Query:
                          f"{', '.join(DIRECTION_NAMES)}")
     for axis in ("x", "y"):
         if len(match[axis].lstrip("-")) > MAX_COORDINATE_DIGITS:
-            raise QueryError(f"query {_show(text)}: {axis} = {_show(match[axis])} has "
+            raise QueryError(f"query {shown(text)}: {axis} = {shown(match[axis])} has "
                              f"{len(match[axis].lstrip('-'))} digits; allowed: a cell of the "
                              f"{layout.size}x{layout.size} grid, 0..{layout.size - 1}")
     rest = " ".join(match["rest"].lower().split())
     state = (int(match["x"]), int(match["y"]), DIRECTION_NAMES.index(direction),
              1 if "with the key" in rest else 0, 1 if "door open" in rest else 0)
     return check_query(Query(state, match["action"].lower()), layout)
-
-
-def _show(value: object, limit: int = 40) -> str:
-    """``repr(value)``, cut to about ``limit`` characters: an error stays one short line."""
-    text = repr(value)
-    if len(text) <= limit:
-        return text
-    return f"{text[:limit]}... ({len(str(value))} characters)"
 
 
 def check_query(query: Query, layout: KeyDoorLayout) -> Query:

@@ -12,7 +12,7 @@ from xml.parsers import expat
 import networkx as nx
 
 from xar_pipeline._files import write_atomic
-from xar_pipeline.errors import RunFolderError
+from xar_pipeline.errors import RunFolderError, clipped, shown
 from xar_pipeline.types import State, WorldModel
 from xar_pipeline.world_model.build import n_transitions
 from xar_pipeline.world_model.compare import compare_world_models
@@ -76,7 +76,7 @@ def load_world_model(path: str | Path) -> WorldModel:
             graph = nx.read_graphml(io.BytesIO(data), force_multigraph=True, edge_key_type=str)
     except _READ_ERRORS as exc:
         raise RunFolderError(f"{path}: not a readable world model GraphML file "
-                             f"({_clip(str(exc))}); delete it and run again to rebuild it"
+                             f"({clipped(str(exc))}); delete it and run again to rebuild it"
                              ) from None
     _check_world_model(path, graph)
     graph = nx.relabel_nodes(graph, parse_state_id, copy=True)
@@ -91,7 +91,7 @@ def _refuse_doctype(path: Path, data: bytes) -> None:
     GraphML has none, so no entity is ever expanded, whatever the expat version (2.4 and
     later stop a "billion laughs" expansion with an error; older ones expand it)."""
     def refuse(name, *_):
-        raise RunFolderError(f"{path}: a document type declaration (<!DOCTYPE {_clip(name)} "
+        raise RunFolderError(f"{path}: a document type declaration (<!DOCTYPE {clipped(name)} "
                              "...>); allowed: GraphML without one (entities are not expanded)")
 
     parser = expat.ParserCreate()
@@ -109,25 +109,13 @@ def _check_world_model(path: Path, graph: nx.MultiGraph) -> None:
             # networkx names a missing id "None"
             hint = (" (a node without id, or an edge without source or target)"
                     if node == "None" else "")
-            raise RunFolderError(f"{path}: node id {_show(node)}{hint}: not a state; allowed: "
+            raise RunFolderError(f"{path}: node id {shown(node)}{hint}: not a state; allowed: "
                                  "integers of up to 9 digits joined by commas, e.g. '1,2,0,0,0'")
     for source, target, key in graph.edges(keys=True):
         if not isinstance(key, str) or not key:
-            raise RunFolderError(f"{path}: edge {_show(source)} -> {_show(target)}: no id; "
+            raise RunFolderError(f"{path}: edge {shown(source)} -> {shown(target)}: no id; "
                                  "allowed: the action's name as the edge's id (<edge "
                                  "id=\"left\" ...>)")
-
-
-def _show(value: object, limit: int = 40) -> str:
-    """``repr(value)``, cut to about ``limit`` characters: an error stays one short line."""
-    text = repr(value)
-    if len(text) <= limit:
-        return text
-    return f"{text[:limit]}... ({len(str(value))} characters)"
-
-
-def _clip(text: str, limit: int = 200) -> str:
-    return text if len(text) <= limit else f"{text[:limit]}..."
 
 
 def save_world_models(learned: WorldModel, ideal: WorldModel, out: str | Path, prefix: str
