@@ -3,30 +3,22 @@ protocol, trains in chunks with early stopping, and saves atomically."""
 
 from __future__ import annotations
 
-import json
-import zipfile
 from pathlib import Path
 from typing import Callable
 
 import gymnasium as gym
-import numpy as np
-import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from xar_pipeline._files import write_atomic
 from xar_pipeline.agents.ppo_config import PPOConfig
+from xar_pipeline.agents.sb3 import ActorCriticAgent, PolicyZip, custom_objects, reason
 from xar_pipeline.errors import RunFolderError
 
 
-class PPOAgent:
+class PPOAgent(ActorCriticAgent):
     """A trained (or training) SB3 PPO model seen through the ``Policy`` protocol."""
-
-    def __init__(self, model: PPO):
-        self.model = model
-        self.n_actions = int(model.action_space.n)
 
     @classmethod
     def create(cls, env: DummyVecEnv, config: PPOConfig, seed: int) -> "PPOAgent":
@@ -37,14 +29,6 @@ class PPOAgent:
             ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)},
             seed=seed, device="cpu", verbose=0)
         return cls(model)
-
-    def action_probs(self, observations: np.ndarray) -> np.ndarray:
-        """Probabilities of every action for a batch of observations, shape ``(n, n_actions)``."""
-        obs = np.asarray(observations)
-        obs_tensor, _ = self.model.policy.obs_to_tensor(obs)
-        with torch.no_grad():
-            probs = self.model.policy.get_distribution(obs_tensor).distribution.probs
-        return probs.cpu().numpy().reshape(-1, self.n_actions)
 
     def learn(self, timesteps: int, on_step: Callable[[int], bool] | None = None) -> None:
         """Train for up to ``timesteps`` steps in one SB3 ``learn`` call (so that schedules
@@ -68,37 +52,19 @@ class PPOAgent:
         entries. SB3 pickles the schedules, spaces and classes into the zip with cloudpickle;
         unpickling runs whatever code a file names (a crafted zip could do anything), and a
         pickled schedule names the module it was defined in, so it breaks when that module
-        moves. Every pickled entry is replaced instead (SB3's ``custom_objects``): the spaces
-        by the env's, the classes and schedules by SB3's own defaults."""
+        moves. Every pickled entry is replaced instead (SB3's ``custom_objects``,
+        :func:`~xar_pipeline.agents.sb3.custom_objects`): the spaces by the env's, the classes
+        and schedules by SB3's own."""
         try:
-            custom = {key: None for key in _pickled_entries(path)}
-            custom.update(policy_class=ActorCriticPolicy, observation_space=observation_space,
-                          action_space=action_space, learning_rate=0.0,
-                          lr_schedule=lambda _: 0.0, clip_range=0.2)
+            data = PolicyZip.read(path).data
+            custom = custom_objects(data, "ppo", observation_space, action_space)
             return cls(PPO.load(path, device="cpu", custom_objects=custom))
         # Any error: a damaged zip fails deep in zipfile, torch or SB3, each in its own way
         # (EOFError, AssertionError, UnpicklingError, AttributeError, ...); all mean the same.
         except Exception as exc:  # noqa: BLE001
-            raise RunFolderError(f"{path}: cannot load the saved policy ({_reason(exc)}); "
+            raise RunFolderError(f"{path}: cannot load the saved policy ({reason(exc)}); "
                                  "delete it and the training marker beside it to train "
                                  "again") from None
-
-
-def _pickled_entries(path: str | Path) -> list[str]:
-    """The keys of an SB3 zip's ``data`` whose values are cloudpickled."""
-    with zipfile.ZipFile(path) as archive:
-        data = json.loads(archive.read("data"))
-    if not isinstance(data, dict):
-        raise ValueError("its 'data' is not a JSON object")
-    return [key for key, value in data.items()
-            if isinstance(value, dict) and ":serialized:" in value]
-
-
-def _reason(exc: Exception) -> str:
-    """An exception as a few words on one line (torch's can run to a page)."""
-    text = (str(exc).strip().splitlines() or [""])[0]
-    text = text if len(text) <= 160 else text[:157] + "..."
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def make_vec_env(make_env: Callable[[int], gym.Env], n_envs: int, seed: int) -> DummyVecEnv:

@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from xar_pipeline.agents.ppo_config import PPOConfig
+from xar_pipeline.agents.sb3 import (
+    ALGORITHMS,
+    AlgorithmMismatch,
+    PolicyZip,
+    SpaceMismatch,
+    check_policy_zip,
+)
 from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
 from xar_pipeline.envs.keydoor import (
     OBSERVATION_MODES,
@@ -42,6 +51,16 @@ class TrainingConfig(PPOConfig):
 
 
 @dataclass(frozen=True)
+class PolicyConfig:
+    """An agent trained elsewhere: the zip SB3's ``model.save`` wrote, explained instead of
+    training one. A relative ``path`` is read from the current directory."""
+
+    #: quoted whole in errors (a path cut short names no file), so bounded here
+    path: str = field(metadata={"max_length": 1024})
+    algorithm: str = field(default="ppo", metadata={"choices": tuple(ALGORITHMS)})
+
+
+@dataclass(frozen=True)
 class WorldModelConfig:
     min_transitions: int = field(default=2000, metadata={"min": 0})
     max_exploration_episodes: int = field(default=200, metadata={"min": 0})
@@ -74,6 +93,7 @@ class ScenarioConfig:
 class Manifest(ManifestBase):
     env: EnvConfig = EnvConfig()
     training: TrainingConfig = TrainingConfig()
+    policy: PolicyConfig | None = None   # an agent trained elsewhere, instead of training
     world_model: WorldModelConfig = WorldModelConfig()
     importance: ImportanceConfig | None = ImportanceConfig()
     user_model: UserModelConfig = UserModelConfig()
@@ -121,7 +141,49 @@ def check(manifest: Manifest, source: str) -> None:
                 raise ManifestError(f"{source}: scenarios[{i}].locations.{name}: got [{x}, {y}]; "
                                     "allowed: a cell inside the outer wall, 1.."
                                     f"{manifest.env.size - 2} for x and y")
+    if manifest.policy is not None:
+        read_policy(manifest, source)
 
+
+def read_policy(manifest: Manifest, source: str) -> PolicyZip:
+    """The manifest's ``policy`` zip, read as data and checked against the env as far as its
+    readable settings tell (no torch: ``xar validate`` runs this); a :class:`ManifestError`
+    naming the file and what to do otherwise. Beside a policy, training settings would be
+    recorded as if they had been used, so only ``training.eval_episodes`` may be given."""
+    unused = TrainingConfig(eval_episodes=manifest.training.eval_episodes)
+    given = [f.name for f in dataclasses.fields(TrainingConfig)
+             if getattr(manifest.training, f.name) != getattr(unused, f.name)]
+    if given:
+        raise ManifestError(f"{source}: training: {', '.join(given)} given beside policy; a run "
+                            "with a policy trains nothing, so only training.eval_episodes "
+                            "applies: remove the others")
+    path = Path(manifest.policy.path)
+    if not path.is_file():
+        raise ManifestError(f"{source}: policy.path: got {str(path)!r}: no such file (a relative "
+                            f"path is read from the current directory, {Path.cwd()}); allowed: "
+                            "a zip that stable-baselines3's model.save wrote")
+    try:
+        policy = PolicyZip.read(path)
+        check_policy_zip(policy, manifest.policy.algorithm,
+                         *keydoor_spaces(manifest.env.size, manifest.env.observation))
+    except ValueError as exc:
+        raise policy_error(manifest, source, exc) from None
+    return policy
+
+
+def policy_error(manifest: Manifest, source: str, exc: ValueError) -> ManifestError:
+    """One line: the policy file, what is wrong with it, and what to do."""
+    env = manifest.env
+    if isinstance(exc, SpaceMismatch):
+        fix = (f"train it on gymnasium.make('xar/KeyDoor-v0', size={env.size}, observation="
+               f"{env.observation!r}), or set env.size and env.observation to the ones it was "
+               "trained on")
+    elif isinstance(exc, AlgorithmMismatch):
+        fix = (f"set policy.algorithm: {exc.found}" if exc.found else
+               f"set policy.algorithm to the one that trained it ({', '.join(ALGORITHMS)})")
+    else:
+        fix = "give policy.path a zip that stable-baselines3's model.save wrote"
+    return ManifestError(f"{source}: policy.path: {manifest.policy.path!r}: {exc}; {fix}")
 
 
 def _check_sizes(manifest: Manifest, source: str) -> None:

@@ -2,6 +2,12 @@
 training with experience recorded, and the finished training a run folder keeps
 (``policy.zip``, ``experience.npz``, ``training.json``) and a rerun reuses. The study's runner
 and the benchmarks use these; a policy is loaded as data (:meth:`PPOAgent.load`).
+
+With a manifest's ``policy:`` the agent was trained elsewhere: nothing is trained, the zip is
+loaded as data (:func:`~xar_pipeline.agents.sb3.load_sb3`) and copied into the run folder as
+its ``policy.zip``, with no training marker, so that no later run takes it for a finished
+xar training. It comes with no experience: the learned world models are built from the
+exploration episodes the world-model stage runs.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from xar_pipeline import __version__
-from xar_pipeline._files import write_json
+from xar_pipeline._files import write_atomic, write_json
 from xar_pipeline.agents import evaluate_policy
 from xar_pipeline.envs.keydoor import (
     KeyDoorEnv,
@@ -54,7 +60,10 @@ MARKER_FORMAT = 2
 def trained_agent(manifest: Manifest, train_layouts: list[KeyDoorLayout], out: Path,
                   seeds: Seeds, log):
     """The agent, its experience and its training log: the finished training in ``out`` when
-    it has the same settings, else a new one (saved, its marker written last)."""
+    it has the same settings, else a new one (saved, its marker written last); with the
+    manifest's ``policy``, that agent (:func:`external_agent`)."""
+    if manifest.policy is not None:
+        return external_agent(manifest, out, log)
     fingerprint = training_fingerprint(manifest, train_layouts)
     reused = load_finished_training(out, fingerprint, manifest)
     if reused is not None:
@@ -72,6 +81,43 @@ def trained_agent(manifest: Manifest, train_layouts: list[KeyDoorLayout], out: P
     write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, "sha256": hashes,
                                        **training_log})
     return agent, experience, training_log
+
+
+def external_agent(manifest: Manifest, out: Path, log):
+    """The agent of the manifest's ``policy`` zip, its (empty) experience and a log that says
+    where it came from (``source``: path, SHA-256, algorithm) instead of training checks.
+
+    The zip is read once: the bytes loaded are the bytes hashed and copied. A policy that does
+    not fit the env is a :class:`ManifestError` naming the file, before the run folder changes.
+    """
+    from xar_pipeline.agents.sb3 import load_sb3  # torch: only key/door runs load it
+    from xar_pipeline.studies.keydoor.manifest import policy_error, read_policy
+
+    started, spec = time.perf_counter(), manifest.policy
+    source = f"manifest {manifest.name!r}"  # the runner is not told the manifest's file
+    policy = read_policy(manifest, source)  # again: the file may have changed since
+    try:
+        agent = load_sb3(policy, spec.algorithm,
+                         *keydoor_spaces(manifest.env.size, manifest.env.observation))
+    except ValueError as exc:
+        raise policy_error(manifest, source, exc) from None
+    log(f"explaining the {spec.algorithm.upper()} policy in {spec.path}; nothing is trained")
+    # The folder's training, if any, is no longer the policy it explains.
+    (out / TRAINING_MARKER).unlink(missing_ok=True)
+    write_atomic(out / POLICY_FILE, lambda tmp: tmp.write_bytes(policy.content))
+    origin = {"path": spec.path, "sha256": hashlib.sha256(policy.content).hexdigest(),
+              "algorithm": spec.algorithm}
+    return agent, {}, {"timesteps": policy.timesteps, "checks": [], "source": origin,
+                       "seconds": time.perf_counter() - started, "seconds_checking": 0.0}
+
+
+def policy_record(training_log: dict) -> dict:
+    """What results.json's ``policy`` says of where the policy came from: the training's
+    steps and checks, or an external policy's ``source`` and the steps SB3 counted."""
+    record = {"timesteps": training_log["timesteps"], "path": POLICY_FILE}
+    if "source" in training_log:
+        return {**record, "source": training_log["source"]}
+    return {**record, "checks": training_log["checks"]}
 
 
 def split_layouts(manifest: Manifest, forced_train: dict[str, KeyDoorLayout], seed: int
