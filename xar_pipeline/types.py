@@ -5,7 +5,7 @@ Stages see each other only through these types.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, Sequence, runtime_checkable
 
@@ -60,11 +60,32 @@ Changes = tuple[tuple[str, float, float], ...]
 
 
 @dataclass(frozen=True)
+class ConceptObject:
+    """An object an action concept is about, as the view that found the concept sees it.
+
+    ``kind`` is MiniGrid's object type ("key", "door", "goal", "lava"), ``colour`` its colour
+    where the view shows one ("" where it does not). ``offset`` is where the concept puts it
+    relative to the agent before the step, ``(cells ahead, cells to the right)``, or None where
+    the concept says nothing of its place (the key held, the door opened, a fixed goal).
+    """
+
+    kind: str
+    colour: str = ""
+    offset: tuple[int, int] | None = None
+
+
+@dataclass(frozen=True)
 class ActionConcept:
-    """The features a step changed that matter to the policy, each ``(name, before, after)``."""
+    """The features a step changed that matter to the policy, each ``(name, before, after)``,
+    and the objects they show (filled by the view; panels and the user's differences read
+    them, so no stage reads a view's feature names)."""
 
     changes: Changes
     name: str
+    #: None where no view said (a concept built by hand, or read back from results.json,
+    #: which keeps its changes and name only). Not part of equality: the changes are the
+    #: concept, the objects how a view reads them.
+    objects: tuple[ConceptObject, ...] | None = field(default=None, compare=False)
 
     def realized_by(self, before: np.ndarray, after: np.ndarray,
                     feature_names: Sequence[str]) -> bool:

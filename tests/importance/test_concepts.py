@@ -124,6 +124,7 @@ class _PhaseView:
     feature_groups = ()
     context_features = ("phase",)
     frame_features = ()
+    shap_samples = None
 
     def observations(self, features):
         return features
@@ -179,3 +180,75 @@ def test_a_fixed_column_is_the_frame_not_a_player():
     # and the position the same (the two sum to f(row) - v() = 0.1 * (6 - 1.5) / 6).
     np.testing.assert_allclose(shap_importance(policy, background, rows[:1], [0]),
                                [[0.0375, 0.0375]], atol=1e-9)
+
+
+# -- the egocentric 7x7 view: one SHAP feature per cell -----------------------------------------
+
+def _cells_showing(images, kind):
+    """(n, 49): 1 where a cell of the decoded view shows ``kind``."""
+    from minigrid.core.constants import OBJECT_TO_IDX
+
+    return (images[..., 0] == OBJECT_TO_IDX[kind]).reshape(len(images), -1).astype(float)
+
+
+def test_kernel_shap_of_an_additive_policy_on_7x7_views_is_its_terms_minus_the_background():
+    """P(action 0) = 0.2 + sum_c w_c [cell c shows a key]: additive in the cells, so each
+    cell's Shapley value is w_c ([x_c is a key] - share of background rows with a key there).
+    Additive, the regression of kernel SHAP fits it exactly from sampled coalitions too: with
+    the view's budget (2 * 49 + 2048 of 2**49) every one of the 20 weighted cells is found,
+    none is dropped by feature selection, and the 29 others get nothing."""
+    from xar_pipeline.envs.egocentric import SHAP_SAMPLES, decode, encode
+
+    rng = np.random.default_rng(1)
+    triples = np.array([[1, 0, 0], [2, 5, 0], [5, 4, 0], [8, 1, 0]])  # empty, wall, key, goal
+    images = triples[rng.integers(len(triples), size=(13, 7, 7))].astype(np.uint8)
+    background, rows = encode(images[:10]), encode(images[10:])
+    weights = np.zeros(49)
+    weights[rng.choice(49, size=20, replace=False)] = rng.uniform(-0.02, 0.02, size=20)
+
+    def policy(codes):
+        p = 0.2 + _cells_showing(decode(codes), "key") @ weights
+        return np.stack([p, 1 - p], axis=1)
+
+    values = shap_importance(policy, background, rows, [0, 0, 0], nsamples=SHAP_SAMPLES, seed=0)
+    key_row, key_background = (_cells_showing(decode(c), "key") for c in (rows, background))
+    np.testing.assert_allclose(values, weights * (key_row - key_background.mean(axis=0)),
+                               atol=1e-9)
+
+
+class _KeyAheadPolicy:
+    """Picks up (action 3) with probability 0.1 + 0.8 [a key straight ahead], on images."""
+    n_actions = 5
+
+    def action_probs(self, images):
+        from minigrid.core.constants import OBJECT_TO_IDX
+
+        pickup = 0.1 + 0.8 * (images[:, 3, 5, 0] == OBJECT_TO_IDX["key"])
+        rest = (1 - pickup) / 4
+        return np.stack([rest, rest, rest, pickup, rest], axis=1)
+
+
+def test_eq_b2_on_the_egocentric_view_finds_the_key_cell_and_names_it():
+    """SHAP on the 49 cells of real views of the key/door room: for a policy that picks up
+    when a key lies ahead, the concept of taking the key is that cell (the key leaving it),
+    named from MiniGrid's objects, with the key placed straight ahead."""
+    from xar_pipeline.envs.egocentric import EgocentricView
+    from xar_pipeline.envs.keydoor import KeyDoorDynamics, egocentric_images
+    from xar_pipeline.importance import step_feature_importance
+    from xar_pipeline.world_model import enumerate_world_model
+
+    layout = KeyDoorLayout(7, ((1, 4),), (3, 2))
+    view = EgocentricView(egocentric_images(layout))
+    states = [(1, 3, 1, 0, 0), (1, 3, 1, 1, 0)]  # facing the key, then holding it
+    model_features = view.features(list(enumerate_world_model(KeyDoorDynamics(layout)).nodes))
+    ((before, after),) = step_feature_importance(_KeyAheadPolicy(), view, view.features(states),
+                                                 [3], model_features, 16,
+                                                 np.random.default_rng(0))
+    assert view.feature_names[int(before.argmax())] == "view_3_5"
+    features = view.features(states)
+    concept = action_concept(features[0], features[1], before, after, view.feature_names, 0.8,
+                             view.name, view.feature_groups, view.objects)
+    assert [name for name, _, _ in concept.changes] == ["view_3_5"]
+    assert concept.name == "pick up the yellow key"
+    (key,) = concept.objects
+    assert (key.kind, key.colour, key.offset) == ("key", "yellow", (1, 0))

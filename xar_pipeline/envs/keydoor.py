@@ -48,7 +48,7 @@ import itertools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from gymnasium import spaces
@@ -58,7 +58,7 @@ from minigrid.core.world_object import Door, Goal, Key
 from minigrid.minigrid_env import MiniGridEnv
 
 from xar_pipeline.errors import LayoutError
-from xar_pipeline.types import State
+from xar_pipeline.types import ConceptObject, State
 
 
 class Action(IntEnum):
@@ -75,6 +75,7 @@ DIRECTION_NAMES = ("east", "south", "west", "north")
 OBSERVATION_MODES = ("symbolic", "egocentric")
 MIN_SIZE, MAX_SIZE = 5, 32
 VIEW_SIZE = 7
+IMAGE_CACHE = 100_000  # egocentric views an env keeps (147 bytes each)
 
 Cell = tuple[int, int]
 
@@ -408,6 +409,8 @@ class KeyDoorView:
     #: view shows no compass. As a SHAP player it swamped every other feature, because
     #: turning the frame moves every object at once (goal steps lost their concept).
     frame_features: tuple[str, ...] = ("direction",)
+    #: 8 players after the frame: every coalition is enumerated, SHAP is exact
+    shap_samples: int | None = None
 
     def features(self, states: Sequence[State]) -> np.ndarray:
         return np.stack([subjective_features(self.layout, s) for s in states])
@@ -418,6 +421,40 @@ class KeyDoorView:
     def name(self, changes: Sequence[tuple[str, float, float]], before: dict, after: dict
              ) -> str:
         return name_concept(changes, before, after)
+
+    def objects(self, changes: Sequence[tuple[str, float, float]], before: dict, after: dict
+                ) -> tuple[ConceptObject, ...]:
+        return concept_objects(changes)
+
+
+#: each object of the room: the features of its place relative to the agent, and of its state
+_OBJECT_FEATURES = (("key", ("key_ahead", "key_right"), "holding_key"),
+                    ("door", ("door_ahead", "door_right"), "door_open"),
+                    ("goal", ("goal_ahead", "goal_right"), None))
+
+
+def concept_objects(changes: Sequence[tuple[str, float, float]]) -> tuple[ConceptObject, ...]:
+    """The objects a concept of :data:`SUBJECTIVE_FEATURES` is about, in the order key, door,
+    goal: each whose place or state is among ``changes``, placed at its offsets before the
+    step where the concept has them. The goal is never placed: it is the lower-right corner
+    of every key/door room, so its place tells no user's map from another."""
+    before = {name: value for name, value, _ in changes}
+    found = []
+    for kind, (ahead, right), state in _OBJECT_FEATURES:
+        if not {ahead, right, state} & before.keys():
+            continue
+        placed = kind != "goal" and ahead in before and right in before
+        found.append(ConceptObject(kind, offset=(int(before[ahead]), int(before[right]))
+                                   if placed else None))
+    return tuple(found)
+
+
+def egocentric_images(layout: KeyDoorLayout) -> Callable[[State], np.ndarray]:
+    """``image(state)``: the ``"egocentric"`` observation of each state of ``layout``'s room
+    (MiniGrid's 7 x 7 x 3 view, a carried key in the agent's cell), from one env of its own."""
+    room = layout.room
+    env = KeyDoorEnv(size=room.size, layouts=[room], observation="egocentric")
+    return lambda state: env.observe(state, room)
 
 
 def state_label(state: State) -> str:
@@ -507,6 +544,9 @@ class KeyDoorEnv(MiniGridEnv):
         self.layout: KeyDoorLayout = self.layouts[0]
         self.state: State = self.layout.start_states()[0]
         self._built_for: tuple | None = None  # (layout, key_taken, door_open) of self.grid
+        # MiniGrid's gen_obs is most of an egocentric step (0.5 ms); a view depends on the
+        # layout and the state only, and rollouts and training revisit the same ones
+        self._images: dict[tuple[KeyDoorLayout, State], np.ndarray] = {}
 
     # -- gymnasium API -------------------------------------------------------------------------
 
@@ -560,7 +600,12 @@ class KeyDoorEnv(MiniGridEnv):
     def _observe(self) -> np.ndarray:
         if self.observation_mode == "symbolic":
             return symbolic_observation(self.layout, self.state)
-        return self.gen_obs()["image"]
+        key = (self.layout, self.state)
+        if key not in self._images:
+            if len(self._images) >= IMAGE_CACHE:
+                self._images.clear()
+            self._images[key] = self.gen_obs()["image"]
+        return self._images[key].copy()
 
     def _build_grid(self, state: State) -> None:
         layout, size = self.layout, self.layout.size

@@ -35,7 +35,15 @@ from xar_pipeline.importance.replan import (
     optimal_expected_reward,
     replan_importance,
 )
-from xar_pipeline.types import MonteCarloCheck, Policy, Scene, State, Transition, WorldModel
+from xar_pipeline.types import (
+    ConceptObject,
+    MonteCarloCheck,
+    Policy,
+    Scene,
+    State,
+    Transition,
+    WorldModel,
+)
 from xar_pipeline.world_model.enumerate import Dynamics
 
 
@@ -69,6 +77,9 @@ class SubjectiveView(Protocol):
     #: features that are the frame of the view rather than something in it (the agent's
     #: heading): SHAP holds them at the explained state's value, so no concept is about them
     frame_features: Sequence[str]
+    #: kernel SHAP's coalitions per explained state; None enumerates all 2**n_features
+    #: (exact; a few features), a number samples that many (a 7x7 view's 49 cells)
+    shap_samples: int | None
 
     def features(self, states: Sequence[State]) -> np.ndarray: ...
 
@@ -76,6 +87,11 @@ class SubjectiveView(Protocol):
 
     def name(self, changes: Sequence[tuple[str, float, float]], before: dict, after: dict
              ) -> str: ...
+
+    def objects(self, changes: Sequence[tuple[str, float, float]], before: dict, after: dict
+                ) -> tuple[ConceptObject, ...]:
+        """What the concept is about: each object and where it lay relative to the agent."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -124,7 +140,7 @@ def explain_plan(
     for t, transition in enumerate(plan):
         concept = action_concept(features[t], features[t + 1], *magnitudes[t],
                                  view.feature_names, config.alpha, view.name,
-                                 view.feature_groups)
+                                 view.feature_groups, view.objects)
         measured = exact.of_blocking(blocked_actions(
             model, *concept.endpoints(model_features, view.feature_names)))
         importance = measured[config.measure]
@@ -232,7 +248,8 @@ def step_feature_importance(policy: Policy, view: SubjectiveView, features: np.n
     that changes the phase (taking the key) still sees that feature matter, one inside a
     phase sees what it is about. One seeded background per combination of phases.
     ``view.frame_features`` (the agent's heading) are held at each explained state's value:
-    the frame the other features are measured in, not a player.
+    the frame the other features are measured in, not a player. Where ``view.shap_samples``
+    samples coalitions, each step's draw is seeded from ``rng``.
     """
     context = [view.feature_names.index(n) for n in view.context_features]
     frame = [view.feature_names.index(n) for n in view.frame_features]
@@ -242,19 +259,27 @@ def step_feature_importance(policy: Policy, view: SubjectiveView, features: np.n
         return policy.action_probs(view.observations(batch))
 
     backgrounds: dict[frozenset, np.ndarray] = {}
+    explained: dict[tuple[int, frozenset], np.ndarray] = {}  # (row, phases) -> |SHAP|
     result = []
-    for t, action in enumerate(actions):
+    for t in range(len(actions)):
         phases = frozenset({tuple(features[t, context]), tuple(features[t + 1, context])})
         if phases not in backgrounds:
             pool = [i for i, phase in enumerate(phase_of_node) if phase in phases]
             picked = rng.choice(len(pool), size=min(background_size, len(pool)), replace=False)
             backgrounds[phases] = model_features[[pool[i] for i in sorted(picked)]]
-        rows = [t, t + 1] if t + 1 < len(actions) else [t]
-        values = np.abs(shap_importance(policy_on_features, backgrounds[phases],
-                                        features[rows], [actions[r] for r in rows],
-                                        fixed=frame))
-        after = values[1] if len(rows) == 2 else np.zeros(features.shape[1])
-        result.append((values[0], after))
+        # s_t was explained as step t-1's end where that step had the same background
+        rows = [r for r in ([t, t + 1] if t + 1 < len(actions) else [t])
+                if (r, phases) not in explained]
+        if rows:
+            # drawn only when sampling, so that exact views keep the rng's other draws
+            seed = int(rng.integers(2**31)) if view.shap_samples else 0
+            values = np.abs(shap_importance(policy_on_features, backgrounds[phases],
+                                            features[rows], [actions[r] for r in rows],
+                                            view.shap_samples, frame, seed))
+            explained.update(((r, phases), v) for r, v in zip(rows, values))
+        after = (explained[t + 1, phases] if t + 1 < len(actions)
+                 else np.zeros(features.shape[1]))
+        result.append((explained[t, phases], after))
     return result
 
 

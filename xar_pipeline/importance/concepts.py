@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from xar_pipeline.types import ActionConcept, Changes
+from xar_pipeline.types import ActionConcept, Changes, ConceptObject
 
 
 def shap_importance(
@@ -24,6 +24,7 @@ def shap_importance(
     actions: Sequence[int],
     nsamples: int | None = None,
     fixed: Sequence[int] = (),
+    seed: int = 0,
 ) -> np.ndarray:
     """Kernel SHAP values of each feature for the probability of the chosen action.
 
@@ -38,7 +39,10 @@ def shap_importance(
     nsamples
         Coalitions per explanation. The default, ``2**n_features``, enumerates every
         coalition, which makes the values exact for the background and independent of
-        shap's sampling (shap reseeds numpy's global RNG; its state is restored here).
+        shap's sampling. Fewer (a 7x7 view has 2**49) are drawn by shap from numpy's global
+        RNG, seeded here with ``seed`` and restored after; every varying feature stays a
+        player (no ``l1_reg`` selection: shap's default would keep 10 of 49 cells; Eq.
+        B.2's ``alpha`` is the selection).
     fixed
         Columns that are not players: every background row takes the explained row's value
         there, so they keep it in every coalition and get a SHAP value of 0 (the frame the
@@ -53,11 +57,14 @@ def shap_importance(
 
     features = np.atleast_2d(np.asarray(features, dtype=float))
     n_features = features.shape[1]
+    sampling = {} if nsamples is None else {"l1_reg": False}
     nsamples = nsamples or 2 ** n_features
     fixed = list(fixed)
     values = np.zeros_like(features)
     saved = np.random.get_state()
     try:
+        if sampling:
+            np.random.seed(seed)
         # With fixed columns each row has a background of its own; without, rows that chose
         # the same action share one explainer.
         groups = ([[i] for i in range(len(features))] if fixed else
@@ -69,7 +76,8 @@ def shap_importance(
             reference[:, fixed] = features[rows[0], fixed]
             explainer = shap.KernelExplainer(
                 lambda x, action=action: policy_on_features(x)[:, action], reference)
-            values[rows] = explainer.shap_values(features[rows], nsamples=nsamples, silent=True)
+            values[rows] = explainer.shap_values(features[rows], nsamples=nsamples, silent=True,
+                                                 **sampling)
     finally:
         np.random.set_state(saved)
     return values
@@ -84,6 +92,7 @@ def action_concept(
     alpha: float,
     namer: Callable[[Changes, dict, dict], str],
     groups: Sequence[Sequence[str]] = (),
+    about: Callable[[Changes, dict, dict], tuple[ConceptObject, ...]] | None = None,
 ) -> ActionConcept:
     """Eq. B.2: the changed features important in ``s_t`` or ``s_{t+1}``.
 
@@ -91,7 +100,8 @@ def action_concept(
     together in ``groups`` (the two coordinates of one object's position) count as one
     feature whose importance is the sum of theirs, as one cell of the egocentric view would:
     a concept names a whole position. Features in no group stand alone.
-    ``namer(changes, before, after)`` gets the full feature values by name as well.
+    ``namer(changes, before, after)`` gets the full feature values by name as well;
+    ``about``, called the same way, gives the objects the concept is about (the view's).
     """
     index = {n: i for i, n in enumerate(feature_names)}
     grouped = {n for group in groups for n in group}
@@ -107,4 +117,5 @@ def action_concept(
                     if n in chosen)
     named_before = dict(zip(feature_names, map(float, before)))
     named_after = dict(zip(feature_names, map(float, after)))
-    return ActionConcept(changes, namer(changes, named_before, named_after))
+    objects = None if about is None else about(changes, named_before, named_after)
+    return ActionConcept(changes, namer(changes, named_before, named_after), objects)

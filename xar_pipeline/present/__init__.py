@@ -70,16 +70,15 @@ ObjectAt = tuple[str, tuple[int, int]]
 
 
 def object_cells(edges: Iterable[Edge], concept: ActionConcept) -> set[ObjectAt]:
-    """Where the objects of a concept lie, as each edge realizing it implies: a concept about
-    an object's place (``key_ahead``, ``key_right``) puts the object at those offsets from the
-    agent before the step; taking a key or opening a door puts it in the cell ahead."""
-    before = {name: value for name, value, _ in concept.changes}
-    placed = [obj for obj in ("key", "door") if f"{obj}_ahead" in before]
+    """Where the objects of a concept lie, as each edge realizing it implies: an object the
+    concept places (its offset from the agent before the step, as the view found it) lies at
+    that offset from the edge's state; where the concept places none, taking a key or
+    opening a door puts it in the cell ahead."""
+    placed = [obj for obj in concept.objects or () if obj.offset is not None]
     cells = set()
     for state, action, _ in edges:
         for obj in placed:
-            cells.add((obj, cell_at_offset(state, int(before[f"{obj}_ahead"]),
-                                           int(before[f"{obj}_right"]))))
+            cells.add((obj.kind, cell_at_offset(state, *obj.offset)))
         if not placed and action in ("pickup", "open"):
             cells.add(("key" if action == "pickup" else "door", ahead_of(state)))
     return cells

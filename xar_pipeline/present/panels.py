@@ -30,15 +30,19 @@ POSSIBLE_ALPHA = 0.35
 IMPOSSIBLE = (255, 40, 40)
 
 
+#: what an action acts on, for a concept that does not say what it is about
+ACTED_ON = {"pickup": "key", "open": "door"}
+
+
 def shown_objects(scene: Scene) -> set[str]:
-    """Which of key, door, goal the scene is about (its concept's features, or its action)."""
-    features = scene.concept.features
-    shown = {obj for obj in ("key", "door", "goal") if any(f.startswith(obj) for f in features)}
-    if "holding_key" in features:
-        shown.add("key")
-    if "door_open" in features:
-        shown.add("door")
-    return shown
+    """The kinds of object the scene is about ("key", "door", "goal"): its concept's objects,
+    whichever view found it; for a concept without them (built by hand, or read back from
+    results.json), what its action acts on."""
+    objects = scene.concept.objects
+    if objects is None:
+        acted_on = ACTED_ON.get(scene.transition.action)
+        return {acted_on} if acted_on and scene.concept.changes else set()
+    return {obj.kind for obj in objects}
 
 
 def marked_cells(edges: Iterable[Edge]) -> set[tuple[int, int]]:

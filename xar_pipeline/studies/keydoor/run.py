@@ -34,7 +34,6 @@ from xar_pipeline.envs.keydoor import (
     KeyDoorDynamics,
     KeyDoorEnv,
     KeyDoorLayout,
-    KeyDoorView,
     state_label,
 )
 from xar_pipeline.evaluation import evaluate_explanations
@@ -61,7 +60,7 @@ from xar_pipeline.studies.keydoor.training import (
     split_layouts,
     trained_agent,
 )
-from xar_pipeline.studies.keydoor.views import model_view, scenario_rewards
+from xar_pipeline.studies.keydoor.views import model_view, scenario_rewards, subjective_view
 from xar_pipeline.types import Scene
 from xar_pipeline.user_model import estimate_from_queries, parse_query
 from xar_pipeline.world_model import (
@@ -185,14 +184,14 @@ def explain_scenarios(manifest: Manifest, scenes: dict, models: RoomWorldModels,
     for i, scenario in enumerate(manifest.scenarios):
         if not scenes.get(scenario.id):
             continue
-        room = manifest.layout(scenario).room
+        room, seen = manifest.layout(scenario).room, manifest.env.observation
         user = user_models.get(scenario.id)
         user_room = user.estimate.room if user else None
         explanations = explain_scenario(
-            scenes[scenario.id], room, model_view(models.learned[room.layout_id], room),
-            model_view(models.ideal[room.layout_id], room),
+            scenes[scenario.id], room, model_view(models.learned[room.layout_id], room, seen),
+            model_view(models.ideal[room.layout_id], room, seen),
             None if user_room is None else model_view(
-                enumerate_world_model(KeyDoorDynamics(user_room)), user_room),
+                enumerate_world_model(KeyDoorDynamics(user_room)), user_room, seen),
             scenario.locations, out / "panels" / scenario.id, derive(seed, i))
         conditions[scenario.id] = {
             name: ConditionResult(choice, explanation.text,
@@ -218,7 +217,7 @@ def observe(manifest: Manifest, scenarios: list[ScenarioResult], models: RoomWor
             seed: int):
     """The simulated observers' answers to question 1 after each condition's explanation."""
     studies = [study_scenario(scenario, model_view(models.learned[scenario.room.layout_id],
-                                                   scenario.room))
+                                                   scenario.room, manifest.env.observation))
                for scenario in scenarios]
     return evaluate_explanations([s for s in studies if s is not None], manifest.evaluation,
                                  seed)
@@ -250,8 +249,9 @@ def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
     """Stage 3 for one scenario: plan from its start (the query state) and explain each step.
 
     Importance is computed exactly on the room's ideal world model, and checked by Monte
-    Carlo rollouts in the real env when the manifest asks for them. A policy that finds no
-    way to the goal has no scenes (and the log says so).
+    Carlo rollouts in the real env when the manifest asks for them; SHAP sees the room
+    through the observation the policy was trained on. A policy that finds no way to the
+    goal has no scenes (and the log says so).
     """
     room = layout.room
 
@@ -264,7 +264,8 @@ def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
         log(f"warning: the policy found no way to the goal from {list(start)} in room "
             f"{room.layout_id}; no scenes (train longer)")
         return []
-    return explain_plan(steps, agent, KeyDoorView(room), world_model, ACTION_NAMES,
+    view = subjective_view(room, manifest.env.observation)
+    return explain_plan(steps, agent, view, world_model, ACTION_NAMES,
                         scenario_rewards(make_room_env()), manifest.importance, seed,
                         monte_carlo=(make_room_env, KeyDoorDynamics(room)))
 
