@@ -73,7 +73,10 @@ def test_a_run_explains_the_agent_without_training(elsewhere, explained):
     assert results["scenarios"][0]["scenes"], "the agent's plan is explained, scene by scene"
     assert set(results["scenarios"][0]["conditions"]) >= {"wmimp", "imp", "all"}
     assert results["manifest"]["policy"] == {"path": str(elsewhere["ppo"]), "algorithm": "ppo"}
-    assert results["policy"]["checks"] == []
+    assert "checks" not in results["policy"]  # no training: where the policy came from instead
+    assert results["policy"]["source"] == {
+        "path": str(elsewhere["ppo"]), "algorithm": "ppo",
+        "sha256": hashlib.sha256(elsewhere["ppo"].read_bytes()).hexdigest()}
     # the run folder keeps the very file it explained, and no marker of a training
     assert (out / POLICY_FILE).read_bytes() == elsewhere["ppo"].read_bytes()
     assert not (out / TRAINING_MARKER).exists() and not (out / "experience.npz").exists()

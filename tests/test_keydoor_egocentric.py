@@ -6,9 +6,7 @@ import json
 
 import pytest
 
-from xar_pipeline.config import convert
-from xar_pipeline.run import run_experiment
-from xar_pipeline.studies.keydoor.manifest import Manifest
+from xar_pipeline.run import parse_manifest, run_experiment
 
 from tests.tiny_manifest import TINY
 
@@ -19,9 +17,7 @@ def egocentric_run(tmp_path_factory):
     # is most of the run)
     data = {**TINY, "env": {**TINY["env"], "observation": "egocentric"},
             "training": {**TINY["training"], "total_timesteps": 8192}}
-    # The simulated observers still read candidate maps through the symbolic view.
-    data.pop("evaluation")
-    manifest = convert(data, Manifest, "", "tiny-egocentric")
+    manifest = parse_manifest(data, "tiny-egocentric")
     out = tmp_path_factory.mktemp("egocentric") / "out"
     run_experiment(manifest, out, log=lambda *_: None)
     return out, json.loads((out / "results.json").read_text())
@@ -59,3 +55,10 @@ def test_every_condition_has_its_panels_and_sentence(egocentric_run):
         assert all((out / p).is_file() for p in condition["panels"])
     assert "pick up the yellow key" in (out / "report.html").read_text() or not any(
         s["action"] == "pickup" and s["concept"]["changes"] for s in scenario["scenes"])
+
+
+def test_simulated_observers_read_the_maps_through_the_egocentric_view(egocentric_run):
+    _, results = egocentric_run
+    by_condition = results["evaluation"]["observers"]["exact"]["by_condition"]
+    assert set(by_condition) == {"wmimp", "imp", "compwm", "incompwm", "random", "all"}
+    assert all(0 <= c["expected_accuracy"] <= 1 for c in by_condition.values())

@@ -67,10 +67,9 @@ def test_user_model_true_layout_must_be_a_candidate():
         parse_manifest({"name": "t", "scenarios": [scenario]})
 
 
-def test_importance_needs_the_symbolic_observation():
-    with pytest.raises(ManifestError, match="importance: needs env.observation 'symbolic'"):
-        parse_manifest(manifest(env={"observation": "egocentric"}))
-    assert parse_manifest(manifest(env={"observation": "egocentric"}, importance=None))
+def test_both_observations_allow_importance():
+    for observation in ("symbolic", "egocentric"):
+        assert parse_manifest(manifest(env={"observation": observation})).importance
 
 
 def test_missing_file_and_bad_yaml(tmp_path):

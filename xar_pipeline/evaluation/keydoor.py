@@ -28,7 +28,7 @@ pictures.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Iterable, Sequence
+from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
 import networkx as nx
 
@@ -46,6 +46,7 @@ from xar_pipeline.user_model.candidates import candidate_layouts
 from xar_pipeline.world_model import enumerate_world_model
 
 if TYPE_CHECKING:  # the study's typed results; this module needs only their attributes
+    from xar_pipeline.importance import SubjectiveView
     from xar_pipeline.studies.keydoor.results import ScenarioResult
 
 def observed_state(state: State) -> State:
@@ -71,7 +72,8 @@ def observed_map(graph: WorldModel, concepts: dict[Edge, set] | None = None) -> 
 
 
 def candidate_maps(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorLayout] = (),
-                   concepts: Iterable[ActionConcept] = (), n_maps: int = 4
+                   concepts: Iterable[ActionConcept] = (), n_maps: int = 4,
+                   view_of: Callable[[KeyDoorLayout], SubjectiveView] = KeyDoorView
                    ) -> dict[str, WorldModel]:
     """The ``n_maps`` maps of a question 1, by layout id: observed ideal world models whose
     edges list which of ``concepts`` (those the explanations show) they realize there.
@@ -80,7 +82,8 @@ def candidate_maps(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorL
     alternatives with a key there) comes first: it is the right answer. Then the rooms in
     ``believed`` (the user's map, the user model's estimate), then the other rooms of
     ``family`` in :func:`~xar_pipeline.user_model.candidate_layouts`' order, until there are
-    ``n_maps``.
+    ``n_maps``. ``view_of(room)`` is how the agent sees a room (the concepts are in its
+    features: the symbolic view or the egocentric one).
     """
     rooms: dict[str, KeyDoorLayout] = {}
     for layout in (room, *believed, *candidate_layouts(room, family)):
@@ -89,7 +92,7 @@ def candidate_maps(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorL
     maps = {}
     for name, layout in list(rooms.items())[:n_maps]:
         graph = enumerate_world_model(KeyDoorDynamics(layout))
-        view = KeyDoorView(layout)
+        view = view_of(layout)
         model = ModelView(graph, view.features, view.feature_names)
         realized: dict[Edge, set] = {}
         for concept in concepts:
@@ -123,7 +126,8 @@ def crossed_edges(user_room: KeyDoorLayout, crossed: Iterable[tuple[int, int]]) 
             .edges(keys=True) if a in ("pickup", "open") and s != t and ahead_of(s) in cells}
 
 
-def study_scenario(scenario: ScenarioResult, learned: ModelView, n_maps: int = 4
+def study_scenario(scenario: ScenarioResult, learned: ModelView, n_maps: int = 4,
+                   view_of: Callable[[KeyDoorLayout], SubjectiveView] = KeyDoorView
                    ) -> StudyScenario | None:
     """One scenario of the key/door study as question 1 asks it, or None without a user model
     or conditions.
@@ -143,5 +147,6 @@ def study_scenario(scenario: ScenarioResult, learned: ModelView, n_maps: int = 4
         panels = [scene_marks(scenes[step], learned) for step in condition.choice.steps]
         concepts += [concept for concept, _ in panels if concept is not None]
         explanations[name] = panel_facts(panels, crossed_edges(user_room, condition.crossed))
-    maps = candidate_maps(scenario.layout, user.family, [user.true, user_room], concepts, n_maps)
+    maps = candidate_maps(scenario.layout, user.family, [user.true, user_room], concepts, n_maps,
+                          view_of)
     return StudyScenario(scenario.id, maps, scenario.room.layout_id, explanations)

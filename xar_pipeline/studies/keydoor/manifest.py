@@ -118,11 +118,6 @@ def check(manifest: Manifest, source: str) -> None:
                             "at least one scenario: - {id: s1, layout: {keys: [[1, 1]], door: "
                             "[3, 2]}} (see experiments/default.yaml)")
     _check_sizes(manifest, source)
-    if manifest.importance is not None and manifest.env.observation != "symbolic":
-        raise ManifestError(f"{source}: importance: needs env.observation 'symbolic' (SHAP "
-                            "queries the policy through the subjective recoding of the "
-                            f"symbolic observation), got {manifest.env.observation!r}; set "
-                            "importance: null to skip the importance stage")
     widest = (manifest.env.size - 4) * (manifest.env.size - 2)  # cells left of the wall, at most
     if manifest.env.n_keys >= widest:
         raise ManifestError(f"{source}: env.n_keys: got {manifest.env.n_keys}; a "

@@ -55,8 +55,8 @@ from xar_pipeline.studies.keydoor.results import (
     UserModelResult,
 )
 from xar_pipeline.studies.keydoor.training import (
-    POLICY_FILE,
     make_env,
+    policy_record,
     split_layouts,
     trained_agent,
 )
@@ -122,8 +122,7 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
             evaluation = observe(manifest, scenarios, models, seeds["observers"])
     # 9. results.json, in the keys of the run-folder contract, and report.html.
     body = {"policy": {**policy, "train_layouts": len(train_layouts),
-                       "held_out_layouts": len(held_out), "timesteps": training_log["timesteps"],
-                       "checks": training_log["checks"], "path": POLICY_FILE},
+                       "held_out_layouts": len(held_out), **policy_record(training_log)},
             "world_models": models.entries, "scenarios": [s.to_dict() for s in scenarios],
             **({"evaluation": evaluation.to_dict()} if evaluation is not None else {})}
     results = write_results(out, manifest, timings, body)
@@ -216,8 +215,10 @@ def scenario_result(manifest: Manifest, scenario, out: Path, start_images: dict,
 def observe(manifest: Manifest, scenarios: list[ScenarioResult], models: RoomWorldModels,
             seed: int):
     """The simulated observers' answers to question 1 after each condition's explanation."""
+    observation = manifest.env.observation
     studies = [study_scenario(scenario, model_view(models.learned[scenario.room.layout_id],
-                                                   scenario.room, manifest.env.observation))
+                                                   scenario.room, observation),
+                              view_of=lambda room: subjective_view(room, observation))
                for scenario in scenarios]
     return evaluate_explanations([s for s in studies if s is not None], manifest.evaluation,
                                  seed)
