@@ -84,7 +84,9 @@ def test_a_concept_of_what_an_act_revealed_is_named_by_the_act():
     floor_and_walls = {n for n, a in zip(CELL_NAMES, after) if seen(a)[0] in ("empty", "wall")}
     name, objects = concept_of(view, (2, 2, 0, 1, 0), (2, 2, 0, 1, 1),
                                cells=revealed & floor_and_walls)
-    assert name == "open the yellow door" and objects == ()
+    assert name == "open the yellow door"
+    # ... and about the door, so that its panel draws the door (it drew an empty room)
+    assert ("door", "yellow", (1, 0)) in {(o.kind, o.colour, o.offset) for o in objects}
 
 
 def test_a_concept_carries_its_objects_placed_before_the_step():

@@ -53,3 +53,15 @@ def test_a_door_scene_shows_the_door_in_its_wall_and_not_the_key(tmp_path):
     assert has(cell(image, 3, 1), GREY, 5)
     assert not has(cell(image, 1, 5), YELLOW)          # the key is not what this is about
     assert not has(cell(image, 5, 5), GREEN)
+
+
+def test_a_caption_wider_than_the_panel_is_wrapped_not_cut():
+    from PIL import ImageFont
+
+    from xar_pipeline.present.panels import caption_lines
+
+    font = ImageFont.load_default(size=14)
+    lines = caption_lines("(23) open the yellow door", font, 5 * 32 - 8)
+    assert len(lines) == 2 and " ".join(lines) == "(23) open the yellow door"
+    assert all(font.getlength(line) <= 5 * 32 - 8 for line in lines)
+    assert caption_lines("(1) take the key", font, 7 * 32 - 8) == ["(1) take the key"]

@@ -315,8 +315,14 @@ def concept_objects(changes: Sequence[tuple[str, float, float]], before: dict, a
     nowhere (it came into view)."""
     grids = _grid(before), _grid(after)
     cells = [_cell(name) for name, _, _ in changes]
+    things = _things(cells, *grids)
+    if not things and motion(*grids) == "still":
+        # cells an act revealed (the room behind a door opened): the concept is the act's, as
+        # name_concept says, so it is about what the act changed in the whole view
+        cells = [(int(x), int(y)) for x, y in zip(*np.nonzero(grids[0] != grids[1]))]
+        things = _things(cells, *grids)
     found = []
-    for thing in _things(cells, *grids):
+    for thing in things:
         showing = [offset_of(c) for c in cells if _thing(grids[0][c]) == thing]
         place = (min(showing, key=lambda o: (abs(o[0]) + abs(o[1]), o)) if showing
                  else nearest(grids[0], thing))

@@ -78,7 +78,10 @@ def render_scene(room, scene: Scene, number: int, possible: Iterable[Edge],
         cell = image[y * tile:(y + 1) * tile, x * tile:(x + 1) * tile]
         floor = cell.max(axis=-1) < 40  # tint the floor only: objects keep their colours
         cell[floor] = (1 - POSSIBLE_ALPHA) * cell[floor] + POSSIBLE_ALPHA * POSSIBLE_TINT
-    panel = Image.new("RGB", (size * tile, size * tile + CAPTION_HEIGHT), "white")
+    font = ImageFont.load_default(size=14)
+    caption = caption_lines(f"({number}) {scene.concept.name}", font, size * tile - 8)
+    panel = Image.new("RGB", (size * tile, size * tile + CAPTION_HEIGHT * len(caption)),
+                      "white")
     panel.paste(Image.fromarray(image.astype(np.uint8)), (0, 0))
     draw = ImageDraw.Draw(panel)
     for x, y in crossed:
@@ -86,10 +89,23 @@ def render_scene(room, scene: Scene, number: int, possible: Iterable[Edge],
         box = (x * tile + inset, y * tile + inset, (x + 1) * tile - inset, (y + 1) * tile - inset)
         draw.line(box, fill=IMPOSSIBLE, width=3)
         draw.line((box[0], box[3], box[2], box[1]), fill=IMPOSSIBLE, width=3)
-    font = ImageFont.load_default(size=14)
-    draw.text((4, size * tile + 3), f"({number}) {scene.concept.name}", fill="black",
-              font=font)
+    for i, line in enumerate(caption):
+        draw.text((4, size * tile + 3 + i * CAPTION_HEIGHT), line, fill="black", font=font)
     return write_atomic(Path(path), lambda tmp: panel.save(tmp, format="PNG"))
+
+
+def caption_lines(text: str, font, width: float) -> list[str]:
+    """``text`` broken at spaces into lines no wider than ``width`` pixels (a word wider than
+    that stands alone): a 5 x 5 room's panel is 160 pixels, too narrow for "(23) open the
+    yellow door" on one line."""
+    lines = [""]
+    for word in text.split():
+        joined = f"{lines[-1]} {word}".strip()
+        if lines[-1] and font.getlength(joined) > width:
+            lines.append(word)
+        else:
+            lines[-1] = joined
+    return lines
 
 
 def render_strip(room, scenes: Sequence[Scene], possible: Sequence[Sequence[Edge]],
