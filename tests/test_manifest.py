@@ -95,7 +95,21 @@ def alias_bomb(levels: int) -> str:
     return "\n".join(lines) + f"\nname: t\nseed: *a{levels - 1}\n"
 
 
+def alias_chain(links: int) -> str:
+    """Each anchor is the one before, 28 lists deep: every level of the file is within the
+    depth limit, and the value is 28 * links levels deep once its aliases are expanded."""
+    items = ["&a0 x"] + [f"&a{i} " + "[" * 28 + f"*a{i - 1}" + "]" * 28 for i in range(1, links)]
+    return f"name: t\nseed: [{', '.join(items)}]\n"
+
+
+def aliases_of_a_long_string(length: int, aliases: int) -> str:
+    """A 226 KB file that expands to gigabytes of text: quoting it whole took 5.5 GB."""
+    return f"name: t\nseed: [&a {'x' * length}, " + ", ".join(["*a"] * aliases) + "]\n"
+
+
 @pytest.mark.parametrize("text, message", [
+    (alias_chain(37), r"seed: got \['x', \[\[\[\.\.\.\]\]\].*expected an integer"),
+    (aliases_of_a_long_string(150_000, 19_000), r"seed: got \['xxxx+\.\.\. \(list\)"),
     (alias_bomb(9), r"line \d+: this value expands to more than 20000 values \(through aliases\)"),
     ("name: t\nseed: " + "[" * 20_000 + "]" * 20_000 + "\n",
      r"line 2: nested more than 32 levels deep"),
@@ -122,7 +136,7 @@ def test_hostile_yaml_is_refused_quickly_naming_the_line(tmp_path, text, message
 def test_a_huge_file_is_refused_before_it_is_read(tmp_path):
     path = tmp_path / "m.yaml"
     path.write_text("name: t\n# " + "x" * 300_000 + "\n")
-    with pytest.raises(ManifestError, match=r"300\d+ bytes; a manifest may have at most 262144"):
+    with pytest.raises(ManifestError, match=r"over 262144 bytes; a manifest may have at most 262144"):
         load_manifest(path)
 
 

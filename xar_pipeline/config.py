@@ -185,11 +185,13 @@ def read_yaml(path: Path) -> Any:
     missing, not UTF-8, not YAML, or past a limit (the message names the line)."""
     if not path.is_file():
         raise ManifestError(f"{path}: no such manifest file")
-    if path.stat().st_size > MAX_BYTES:
-        raise ManifestError(f"{path}: {path.stat().st_size} bytes; a manifest may have at most "
+    with open(path, "rb") as file:  # read, not stat(): a growing or /proc file lies on size
+        content = file.read(MAX_BYTES + 1)
+    if len(content) > MAX_BYTES:
+        raise ManifestError(f"{path}: over {MAX_BYTES} bytes; a manifest may have at most "
                             f"{MAX_BYTES} (is this the right file?)")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = content.decode("utf-8")
     except UnicodeDecodeError:
         raise ManifestError(f"{path}: not a UTF-8 text file") from None
     try:

@@ -6,14 +6,25 @@ as is, without a traceback.
 
 from __future__ import annotations
 
+import reprlib
+
 
 def shown(value: object, limit: int = 40) -> str:
     """``repr(value)`` cut to about ``limit`` characters, the one way an error quotes what the
-    user gave: a 5,000-digit number or a huge value keeps the message one short line."""
-    text = repr(value)
+    user gave: a 5,000-digit number or a huge value keeps the message one short line. Built
+    by :mod:`reprlib`, which looks at no more of a value than it shows: a list of aliases of
+    one long string, or a deeply nested value, costs nothing to quote."""
+    short = reprlib.Repr()  # keyword arguments only from Python 3.12
+    short.maxlevel, short.maxlist, short.maxtuple, short.maxdict = 3, 4, 4, 4
+    short.maxstring = short.maxother = short.maxlong = 4 * limit
+    try:
+        text = short.repr(value)
+    except ValueError:  # an int past Python's 4,300-digit limit for str()
+        return "an integer of more than 4300 digits"
     if len(text) <= limit:
         return text
-    return f"{text[:limit]}... ({len(str(value))} characters)"
+    size = f" ({len(value)} characters)" if isinstance(value, str) else ""
+    return f"{text[:limit]}...{size}"
 
 
 def clipped(text: str, limit: int = 200) -> str:

@@ -214,3 +214,37 @@ def test_files_that_are_not_sb3_zips_are_clear_errors(tmp_path):
         archive.writestr("data", b" " * (MAX_DATA_BYTES + 1))
     with pytest.raises(ValueError, match="its 'data' entry is over"):
         PolicyZip.parse(bomb.getvalue())
+
+
+@pytest.mark.parametrize("algorithm", sorted(TRAINED))
+def test_an_env_named_in_the_file_is_never_made(saved, tmp_path, monkeypatch, algorithm):
+    """SB3's load makes an env of a plain "env" string, and gym.make imports the module it
+    names: a module that would create a file on import is not imported."""
+    marker = tmp_path / "imported"
+    (tmp_path / "planted_env.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+
+    def name_an_env(data):
+        data["env"] = "planted_env:Planted-v0"
+
+    agent = loaded(rewritten(saved[algorithm][1], tmp_path / "e.zip", name_an_env), algorithm)
+    assert not marker.exists()
+    assert agent.action_probs(observations()).shape == (16, SPACES[1].n)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"net_arch": [6000, 6000, 6000]}, r"policy_kwargs describe a net of more than 20,000,000"),
+    ({"net_arch": [64, 64], "features_extractor_kwargs": {"features_dim": 10**6}},
+     r"policy_kwargs describe a net of more than 20,000,000"),
+    ({"net_arch": [64], "squash_output": True}, r"policy_kwargs.squash_output is not a setting"),
+    ({"net_arch": "wide"}, r"net_arch 'wide' .* is not a list of layer widths"),
+])
+def test_a_net_the_file_describes_is_bounded_before_it_is_built(saved, tmp_path, kwargs,
+                                                                message):
+    """A zip's policy_kwargs size the network SB3 builds and initialises before the weights
+    are found not to fit: [6000] * 3 took 24 s and 1.3 GB; now refused first."""
+    def describe(data):
+        data["policy_kwargs"] = kwargs
+
+    with pytest.raises(ValueError, match=message):
+        loaded(rewritten(saved["ppo"][1], tmp_path / "n.zip", describe), "ppo")

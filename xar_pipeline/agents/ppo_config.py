@@ -5,6 +5,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+#: the most weights a policy may have (the paper's has 20,000; 20 million weights and their
+#: optimiser state are about 300 MB): a manifest's net_arch and a loaded zip's are held to it
+MAX_PARAMETERS = 20_000_000
+
 
 @dataclass(frozen=True)
 class PPOConfig:

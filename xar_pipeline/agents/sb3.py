@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from xar_pipeline.errors import clipped
+from xar_pipeline.errors import clipped, shown
 
 #: the algorithms a policy may come from: name -> SB3's class name
 ALGORITHMS = {"ppo": "PPO", "a2c": "A2C", "dqn": "DQN"}
@@ -306,12 +306,18 @@ def custom_objects(data: dict, algorithm: str, observation_space: Any, action_sp
     from stable_baselines3.common.utils import ConstantSchedule
 
     custom: dict[str, Any] = {key: None for key, value in data.items() if _pickled(value)}
-    custom.update(policy_class=_policy_class(data, algorithm),
-                  observation_space=model_observation_space(data, observation_space),
+    model_space = model_observation_space(data, observation_space)
+    custom.update(policy_class=_policy_class(data, algorithm), observation_space=model_space,
                   action_space=action_space,
-                  learning_rate=0.0, lr_schedule=ConstantSchedule(0.0), n_envs=1)
-    if _pickled(data.get("policy_kwargs")):
-        custom["policy_kwargs"] = _readable_kwargs(data["policy_kwargs"])
+                  learning_rate=0.0, lr_schedule=ConstantSchedule(0.0), n_envs=1,
+                  # SB3's load makes an env of a plain "env" string (gym.make imports the
+                  # module it names): the file must not choose code that way either
+                  env=None)
+    if "policy_kwargs" in data:
+        kwargs = data["policy_kwargs"]
+        custom["policy_kwargs"] = _bounded_kwargs(
+            _readable_kwargs(kwargs) if _pickled(kwargs) else kwargs, algorithm,
+            int(np.prod(model_space.shape)))
     if algorithm == "dqn":
         custom.update(buffer_size=1, optimize_memory_usage=False, train_freq=1)
     else:
@@ -340,7 +346,7 @@ def _policy_class(data: dict, algorithm: str):
 
 
 #: where a class in ``policy_kwargs`` may come from (activation, optimizer, features extractor)
-_KWARG_CLASSES = ("torch.nn.modules.", "torch.optim.", "stable_baselines3.common.torch_layers")
+_KWARG_CLASSES = ("torch.nn.modules", "torch.optim", "stable_baselines3.common.torch_layers")
 
 
 def _readable_kwargs(entry: dict) -> dict[str, Any]:
@@ -357,11 +363,49 @@ def _readable_kwargs(entry: dict) -> dict[str, Any]:
             kwargs[key] = value
             continue
         module, name = named.groups()
-        if not (module + ".").startswith(_KWARG_CLASSES):
+        if not any(module == home or module.startswith(home + ".") for home in _KWARG_CLASSES):
             raise ValueError(f"policy_kwargs.{key} is {module}.{name}; only torch's and "
                              "stable-baselines3's own classes load without running code from "
                              "the file")
         kwargs[key] = _known_class(module, name)
+    return kwargs
+
+
+#: the policy_kwargs a zip may set: the network's shape and how it is built, nothing that
+#: reaches elsewhere
+_POLICY_KWARGS = {"net_arch", "activation_fn", "ortho_init", "normalize_images",
+                  "share_features_extractor", "optimizer_class", "optimizer_kwargs",
+                  "features_extractor_class", "features_extractor_kwargs", "log_std_init",
+                  "n_quantiles", "dueling"}
+
+
+def _bounded_kwargs(kwargs: Any, algorithm: str, n_inputs: int) -> dict[str, Any]:
+    """``policy_kwargs`` as a zip gives them, checked before SB3 builds (and initialises) the
+    network they describe: known keys only, and at most :data:`MAX_PARAMETERS` weights, so a
+    file cannot make the load allocate gigabytes before its weights are found not to fit."""
+    from xar_pipeline.agents.ppo_config import MAX_PARAMETERS
+
+    if not isinstance(kwargs, dict):
+        raise ValueError(f"policy_kwargs is {shown(kwargs)}; allowed: a mapping")
+    unknown = sorted(set(kwargs) - _POLICY_KWARGS)
+    if unknown:
+        raise ValueError(f"policy_kwargs.{unknown[0]} is not a setting xar loads; allowed: "
+                         f"{', '.join(sorted(_POLICY_KWARGS))}")
+    extractor = kwargs.get("features_extractor_kwargs") or {}
+    width = extractor.get("features_dim", n_inputs) if isinstance(extractor, dict) else None
+    arch = kwargs.get("net_arch", [64, 64])
+    nets = list(arch.values()) if isinstance(arch, dict) else [arch, arch]
+    if not isinstance(width, int) or not all(
+            isinstance(net, list) and all(isinstance(n, int) and n > 0 for n in net)
+            for net in nets):
+        raise ValueError(f"policy_kwargs: net_arch {shown(arch)} or features_dim "
+                         f"{shown(width)} is not a list of layer widths and a width")
+    weights = sum((a + 1) * b for net in nets for a, b in zip([width, *net], net))
+    if width * n_inputs + weights > MAX_PARAMETERS:
+        raise ValueError(f"policy_kwargs describe a net of more than {MAX_PARAMETERS:,} "
+                         f"weights (net_arch {shown(arch)})")
+    if algorithm != "dqn":
+        kwargs = {**kwargs, "ortho_init": False}  # the saved weights replace them anyway
     return kwargs
 
 

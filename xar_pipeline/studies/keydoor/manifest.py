@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from xar_pipeline.agents.ppo_config import PPOConfig
+from xar_pipeline.agents.ppo_config import MAX_PARAMETERS, PPOConfig
 from xar_pipeline.agents.sb3 import (
     ALGORITHMS,
     AlgorithmMismatch,
@@ -105,11 +105,9 @@ class Manifest(ManifestBase):
                              scenario.layout.agent)
 
 
-#: limits on what a run builds, checked before it starts: the rooms :func:`all_layouts` tries
-#: (two keys in a 9x9 room, 9,065 placements, take about 40 s) and the policy's weights (the
-#: paper's net has 20,000; 20 million weights and their optimiser state are about 300 MB).
+#: the most rooms :func:`all_layouts` may try, checked before a run starts (two keys in a 9x9
+#: room, 9,065 placements, take about 40 s); the policy's weights are held to MAX_PARAMETERS
 MAX_PLACEMENTS = 20_000
-MAX_PARAMETERS = 20_000_000
 
 
 def check(manifest: Manifest, source: str) -> None:

@@ -88,7 +88,8 @@ def external_agent(manifest: Manifest, out: Path, log):
     where it came from (``source``: path, SHA-256, algorithm) instead of training checks.
 
     The zip is read once: the bytes loaded are the bytes hashed and copied. A policy that does
-    not fit the env is a :class:`ManifestError` naming the file, before the run folder changes.
+    not fit the env is a :class:`ManifestError` naming the file, before any file of the run is
+    written.
     """
     from xar_pipeline.agents.sb3 import load_sb3  # torch: only key/door runs load it
     from xar_pipeline.studies.keydoor.manifest import policy_error, read_policy
