@@ -326,25 +326,6 @@ def analyze_answers(answers: Answers, confidence: float = 0.95) -> dict[str, Any
         interval = "wilson" if measure == ACCURACY else "t"
         table_1[measure] = (compare_with_best(ordered, confidence, interval).to_dict()
                             if ordered else None)
-    # one pass over the rows: filtering them per (condition, scenario) is quadratic
-    correct: dict[str, dict[str, list[bool]]] = {}
-    for row in rows:
-        correct.setdefault(row.condition, {}).setdefault(row.scenario, []).append(row.correct)
-    table_4 = {
-        condition: {scenario: {"accuracy": float(np.mean(cell)), "n": len(cell)}
-                    for scenario in answers.scenarios
-                    if (cell := correct[condition].get(scenario))}
-        for condition in answers.conditions}
-    scales = {}
-    for scale, items in answers.scales.items():
-        complete = [[r.ratings[i] for i in items] for r in rows
-                    if all(r.ratings[i] is not None for i in items)]
-        try:
-            scales[scale] = {"items": list(items), "alpha": cronbach_alpha(complete),
-                             "n": len(complete)}
-        except ValueError as exc:
-            scales[scale] = {"items": list(items), "alpha": None, "n": len(complete),
-                             "why": str(exc)}
     return {
         "answers": answers.path, "n_rows": len(rows),
         "n_participants": len({r.participant for r in rows}),
@@ -352,8 +333,36 @@ def analyze_answers(answers: Answers, confidence: float = 0.95) -> dict[str, Any
         "confidence": confidence, "table_1": table_1,
         "dont_know": {c: float(np.mean([r.q1_answer == DONT_KNOW for r in rows
                                         if r.condition == c])) for c in answers.conditions},
-        "table_4": table_4, "scales": scales,
+        "table_4": _table_4(answers), "scales": _scales(answers),
     }
+
+
+def _table_4(answers: Answers) -> dict[str, dict[str, dict[str, Any]]]:
+    """Question 1's accuracy per condition and scenario."""
+    # one pass over the rows: filtering them per (condition, scenario) is quadratic
+    correct: dict[str, dict[str, list[bool]]] = {}
+    for row in answers.rows:
+        correct.setdefault(row.condition, {}).setdefault(row.scenario, []).append(row.correct)
+    return {condition: {scenario: {"accuracy": float(np.mean(cell)), "n": len(cell)}
+                        for scenario in answers.scenarios
+                        if (cell := correct[condition].get(scenario))}
+            for condition in answers.conditions}
+
+
+def _scales(answers: Answers) -> dict[str, dict[str, Any]]:
+    """Cronbach's alpha of each multi-item scale, over the rows that answered every item
+    (None, with ``why``, where it is undefined)."""
+    scales = {}
+    for scale, items in answers.scales.items():
+        complete = [[r.ratings[i] for i in items] for r in answers.rows
+                    if all(r.ratings[i] is not None for i in items)]
+        try:
+            scales[scale] = {"items": list(items), "alpha": cronbach_alpha(complete),
+                             "n": len(complete)}
+        except ValueError as exc:
+            scales[scale] = {"items": list(items), "alpha": None, "n": len(complete),
+                             "why": str(exc)}
+    return scales
 
 
 def format_analysis(analysis: dict[str, Any]) -> list[str]:

@@ -65,12 +65,7 @@ def shap_importance(
     try:
         if sampling:
             np.random.seed(seed)
-        # With fixed columns each row has a background of its own; without, rows that chose
-        # the same action share one explainer.
-        groups = ([[i] for i in range(len(features))] if fixed else
-                  [[i for i, a in enumerate(actions) if int(a) == action]
-                   for action in sorted(set(int(a) for a in actions))])
-        for rows in groups:
+        for rows in _explainer_groups(actions, bool(fixed)):
             action = int(actions[rows[0]])
             reference = np.array(background, dtype=float)
             reference[:, fixed] = features[rows[0], fixed]
@@ -81,6 +76,15 @@ def shap_importance(
     finally:
         np.random.set_state(saved)
     return values
+
+
+def _explainer_groups(actions: Sequence[int], fixed: bool) -> list[list[int]]:
+    """The rows that share one explainer: with fixed columns each row has a background of its
+    own; without, the rows that chose the same action share one."""
+    if fixed:
+        return [[i] for i in range(len(actions))]
+    return [[i for i, a in enumerate(actions) if int(a) == action]
+            for action in sorted(set(int(a) for a in actions))]
 
 
 def action_concept(
