@@ -136,7 +136,8 @@ def test_hostile_yaml_is_refused_quickly_naming_the_line(tmp_path, text, message
 def test_a_huge_file_is_refused_before_it_is_read(tmp_path):
     path = tmp_path / "m.yaml"
     path.write_text("name: t\n# " + "x" * 300_000 + "\n")
-    with pytest.raises(ManifestError, match=r"over 262144 bytes; a manifest may have at most 262144"):
+    with pytest.raises(ManifestError, match=r"over 262,144 bytes; allowed: a manifest \(YAML\) of at "
+                                            r"most 262,144 bytes"):
         load_manifest(path)
 
 

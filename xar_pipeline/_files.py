@@ -1,4 +1,5 @@
-"""Atomic file writes: a file is either absent or complete, never half-written.
+"""Atomic file writes: a file is either absent or complete, never half-written; and the one
+bounded read of a file a user hands xar (:func:`read_bounded`).
 
 Every file xar writes goes through :func:`write_atomic`, so a run folder
 (:mod:`xar_pipeline.run.folder`) hears of each one by :func:`recording_writes`.
@@ -85,6 +86,28 @@ def note_written(path: str | Path) -> None:
     callback = _on_write.get()
     if callback is not None:
         callback(Path(path))
+
+
+def read_bounded(path: Path, limit: int, error: type[Exception], name: str, allowed: str,
+                 hint: str = "") -> bytes:
+    """The bytes of a user's file ``path`` (a manifest, an answers CSV, a GraphML file), at
+    most ``limit`` of them, or ``error`` with one line: a folder, a missing or unreadable file,
+    one over the limit (``name`` is what the file should be, "answers file"; ``allowed`` the
+    same with its article; ``hint`` follows the size). Read, not ``stat()``-ed: a growing or
+    ``/proc`` file lies about its size, and no more than ``limit + 1`` bytes are read."""
+    if path.is_dir():
+        raise error(f"{path}: a folder; allowed: {allowed}")
+    if not path.is_file():
+        raise error(f"{path}: no such {name}")
+    try:
+        with open(path, "rb") as handle:
+            data = handle.read(limit + 1)
+    except OSError as exc:
+        raise error(f"{path}: cannot read it ({exc.strerror})") from None
+    if len(data) > limit:
+        raise error(f"{path}: over {limit:,} bytes; allowed: {allowed} of at most {limit:,} "
+                    f"bytes{hint}")
+    return data
 
 
 def write_json(path: str | Path, data: Any) -> Path:

@@ -27,6 +27,7 @@ from typing import Any, Union
 
 import yaml
 
+from xar_pipeline._files import read_bounded
 from xar_pipeline.errors import ManifestError, clipped, shown
 
 #: the metadata of a field whose value names files (a scenario id, a user name): letters,
@@ -183,13 +184,8 @@ MAX_INT_DIGITS = 18        # every integer setting fits in 64 bits
 def read_yaml(path: Path) -> Any:
     """The YAML document in ``path``, within the limits above; :class:`ManifestError` if it is
     missing, not UTF-8, not YAML, or past a limit (the message names the line)."""
-    if not path.is_file():
-        raise ManifestError(f"{path}: no such manifest file")
-    with open(path, "rb") as file:  # read, not stat(): a growing or /proc file lies on size
-        content = file.read(MAX_BYTES + 1)
-    if len(content) > MAX_BYTES:
-        raise ManifestError(f"{path}: over {MAX_BYTES} bytes; a manifest may have at most "
-                            f"{MAX_BYTES} (is this the right file?)")
+    content = read_bounded(path, MAX_BYTES, ManifestError, "manifest file",
+                           "a manifest (YAML)", " (is this the right file?)")
     try:
         text = content.decode("utf-8")
     except UnicodeDecodeError:

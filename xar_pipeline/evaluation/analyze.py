@@ -54,6 +54,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from xar_pipeline._files import read_bounded
 from xar_pipeline.errors import AnswersError, clipped, shown
 from xar_pipeline.evaluation.statistics import compare_with_best, cronbach_alpha
 
@@ -119,18 +120,8 @@ def read_answers(path: str | Path) -> Answers:
         Naming the file, the row (line number) and column, the bad value and what is allowed.
     """
     path = Path(path)
-    if path.is_dir():
-        raise AnswersError(f"{path}: a folder; allowed: an answers file (CSV)")
-    if not path.is_file():
-        raise AnswersError(f"{path}: no such answers file")
-    try:
-        with open(path, "rb") as handle:
-            data = handle.read(MAX_BYTES + 1)  # no more: a huge file is not read whole
-    except OSError as exc:
-        raise AnswersError(f"{path}: cannot read it ({exc.strerror})") from None
-    if len(data) > MAX_BYTES:
-        raise AnswersError(f"{path}: over {MAX_BYTES:,} bytes; allowed: an answers file of at "
-                           f"most {MAX_BYTES:,} bytes (some 100,000 rows of a few ratings)")
+    data = read_bounded(path, MAX_BYTES, AnswersError, "answers file", "an answers file",
+                        " (some 100,000 rows of a few ratings)")
     numbered = [(start, end, row) for start, end, row in _csv_rows(path, _text(path, data))
                 if any(cell.strip() for cell in row)]
     if not numbered:

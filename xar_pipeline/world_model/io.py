@@ -11,7 +11,7 @@ from xml.parsers import expat
 
 import networkx as nx
 
-from xar_pipeline._files import write_atomic
+from xar_pipeline._files import read_bounded, write_atomic
 from xar_pipeline.errors import RunFolderError, clipped, shown
 from xar_pipeline.types import State, WorldModel
 from xar_pipeline.world_model.build import n_transitions
@@ -55,18 +55,8 @@ def load_world_model(path: str | Path) -> WorldModel:
         If the file is missing or is not a world model GraphML file.
     """
     path = Path(path)
-    if path.is_dir():
-        raise RunFolderError(f"{path}: a folder; allowed: a world model GraphML file")
-    if not path.is_file():
-        raise RunFolderError(f"{path}: no such world model file")
-    try:
-        with open(path, "rb") as handle:
-            data = handle.read(MAX_BYTES + 1)  # no more: a huge file is not read whole
-    except OSError as exc:
-        raise RunFolderError(f"{path}: cannot read it ({exc.strerror})") from None
-    if len(data) > MAX_BYTES:
-        raise RunFolderError(f"{path}: over {MAX_BYTES:,} bytes; allowed: a world model "
-                             f"GraphML file of at most {MAX_BYTES:,} bytes")
+    data = read_bounded(path, MAX_BYTES, RunFolderError, "world model file",
+                        "a world model GraphML file")
     try:
         _refuse_doctype(path, data)
         # networkx warns of GraphML features it ignores (ports, untyped keys); the checks
