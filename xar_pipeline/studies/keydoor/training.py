@@ -108,8 +108,8 @@ def external_agent(manifest: Manifest, out: Path, log):
     write_atomic(out / POLICY_FILE, lambda tmp: tmp.write_bytes(policy.content))
     origin = {"path": spec.path, "sha256": hashlib.sha256(policy.content).hexdigest(),
               "algorithm": spec.algorithm}
-    return agent, {}, {"timesteps": policy.timesteps, "checks": [], "source": origin,
-                       "seconds": time.perf_counter() - started, "seconds_checking": 0.0}
+    return agent, {}, {"timesteps": policy.timesteps, "source": origin,
+                       "seconds": time.perf_counter() - started}
 
 
 def policy_record(training_log: dict) -> dict:
