@@ -240,10 +240,10 @@ def name_concept(changes: Sequence[tuple[str, float, float]], before: dict, afte
     grids = _grid(before), _grid(after)
     cells = [_cell(name) for name, _, _ in changes]
     things = _things(cells, *grids)
-    acted = _acted_on(cells, things, *grids)
+    move = motion(*grids)
+    acted = _acted_on(cells, things, *grids, move)
     if acted:
         return acted
-    move = motion(*grids)
     if move == "forward":
         ahead = _thing(grids[0][AHEAD])
         if ahead in things:
@@ -261,12 +261,12 @@ def name_concept(changes: Sequence[tuple[str, float, float]], before: dict, afte
         return min(headings, key=lambda h: h[0])[1]
     if move == "still":  # the concept is what the act revealed (cells behind a door opened)
         every = [(int(x), int(y)) for x, y in zip(*np.nonzero(grids[0] != grids[1]))]
-        return _acted_on(every, _things(every, *grids), *grids) or PLAIN[move]
+        return _acted_on(every, _things(every, *grids), *grids, move) or PLAIN[move]
     return PLAIN[move]
 
 
 def _acted_on(cells: Sequence[Cell], things: Sequence[Thing], before: np.ndarray,
-              after: np.ndarray) -> str | None:
+              after: np.ndarray, move: str) -> str | None:
     """Picking up or dropping a thing (the agent's own cell), opening or closing a door in
     place; None where the step did neither."""
     held = _thing(before[AGENT]), _thing(after[AGENT])
@@ -277,7 +277,7 @@ def _acted_on(cells: Sequence[Cell], things: Sequence[Thing], before: np.ndarray
     for cell in cells:
         (kind, colour, was), (kind_after, colour_after, now) = seen(before[cell]), seen(after[cell])
         if kind == kind_after == "door" and colour == colour_after and (now, was) in DOOR_CHANGES:
-            if motion(before, after) == "still":
+            if move == "still":
                 return f"{DOOR_CHANGES[now, was]} the {label((kind, colour))}"
     return None
 
