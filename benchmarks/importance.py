@@ -29,7 +29,7 @@ from xar_pipeline.importance.ate import (
 )
 from xar_pipeline.importance.concepts import shap_importance
 from xar_pipeline.run import parse_manifest
-from xar_pipeline.studies.keydoor.training import load_policy, make_env
+from xar_pipeline.run.training import load_policy
 from xar_pipeline.studies.keydoor.views import scenario_rewards
 from xar_pipeline.world_model import enumerate_world_model
 
@@ -47,9 +47,9 @@ def main() -> None:
     room = layout.room
     view, dynamics = KeyDoorView(room), KeyDoorDynamics(room)
     world_model = enumerate_world_model(dynamics)
-    rewards = scenario_rewards(make_env(manifest, [room]))
+    rewards = scenario_rewards(manifest.make_env([room]))
     start = layout.start_states()[0]
-    steps = plan(lambda: make_env(manifest, [room]), agent, start, seed=0)
+    steps = plan(lambda: manifest.make_env([room]), agent, start, seed=0)
     config = manifest.importance
     scenes = explain_plan(steps, agent, view, world_model, ACTION_NAMES, rewards,
                           type(config)(**{**config.__dict__, "monte_carlo_rollouts": 0}), 0)
@@ -72,7 +72,7 @@ def main() -> None:
     for n in args.rollouts:
         started = time.perf_counter()
         errors, widths = [], []
-        make = lambda: make_env(manifest, [room])  # noqa: E731
+        make = lambda: manifest.make_env([room])  # noqa: E731
         allowed = monte_carlo_expected_reward(make, agent, dynamics, start, 1, n, 1)
         for concept, value in zip(concepts, exact):
             blocked = monte_carlo_expected_reward(make, agent, dynamics, start, 1, n, 2,

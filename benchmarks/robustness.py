@@ -62,12 +62,8 @@ from xar_pipeline.importance import ImportanceConfig, explain_plan
 from xar_pipeline.run import load_manifest
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.studies.keydoor.run import SEEDS
-from xar_pipeline.studies.keydoor.training import (
-    TRAINING_MARKER,
-    make_env,
-    split_layouts,
-    trained_agent,
-)
+from xar_pipeline.run.training import TRAINING_MARKER, trained_agent
+from xar_pipeline.studies.keydoor.training import split_layouts
 from xar_pipeline.studies.keydoor.views import scenario_rewards
 from xar_pipeline.user_model import (
     FAMILIES,
@@ -196,7 +192,7 @@ def explain_room(manifest, agent, room: KeyDoorLayout, n_queries: int, config: I
     """The explained plans from ``n_queries`` random start states of ``room``, and the starts
     from which the policy found no way to the goal."""
     def make_room_env():
-        return make_env(manifest, [room])
+        return manifest.make_env([room])
 
     starts = room.start_states()
     world_model = enumerate_world_model(KeyDoorDynamics(room))

@@ -17,7 +17,7 @@ import torch
 
 from xar_pipeline.agents import PPOAgent, evaluate_policy, make_vec_env
 from xar_pipeline.run import load_manifest
-from xar_pipeline.studies.keydoor.training import make_env, split_layouts
+from xar_pipeline.studies.keydoor.training import split_layouts
 
 TARGET = 0.95
 MODES = {"sampling": False, "greedy": True}  # mode -> evaluate_policy's deterministic
@@ -38,7 +38,7 @@ def main() -> None:
         rooms = {manifest.layout(s).room.layout_id: manifest.layout(s).room
                  for s in manifest.scenarios}
         train_layouts, held_out = split_layouts(manifest, rooms, seed)
-        vec = make_vec_env(lambda i: make_env(manifest, train_layouts), cfg.n_envs, seed)
+        vec = make_vec_env(lambda i: manifest.make_env(train_layouts), cfg.n_envs, seed)
         agent = PPOAgent.create(vec, cfg, seed)
         curve, reached, paused = [], {}, 0.0
         started = time.perf_counter()
@@ -50,7 +50,7 @@ def main() -> None:
             pause_started = time.perf_counter()
             point = []
             for mode, deterministic in MODES.items():
-                success = evaluate_policy(agent, lambda: make_env(manifest, held_out), held_out,
+                success = evaluate_policy(agent, lambda: manifest.make_env(held_out), held_out,
                                           args.episodes, seed, deterministic).success_rate
                 point.append(f"{success:.2f}")
                 if mode not in reached and success >= TARGET:

@@ -18,7 +18,7 @@ from tests.tiny_manifest import TINY
 import xar_pipeline.envs  # noqa: F401  (registers xar/KeyDoor-v0)
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.run import parse_manifest
-from xar_pipeline.studies.keydoor.training import (
+from xar_pipeline.run.training import (
     POLICY_FILE,
     TRAINING_MARKER,
     external_agent,

@@ -53,6 +53,9 @@ class ManifestBase:
 
 # -- the converter: one function for every section ---------------------------------------------
 
+SCALAR_NAMES = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+
+
 def convert(value: Any, hint: Any, where: str, source: str) -> Any:
     def fail(expected: str) -> typing.NoReturn:
         raise ManifestError(f"{source}: {where or 'top level'}: got {shown(value)}"
@@ -61,7 +64,13 @@ def convert(value: Any, hint: Any, where: str, source: str) -> Any:
     origin = typing.get_origin(hint)
     if origin in (Union, types.UnionType):
         options = [h for h in typing.get_args(hint) if h is not type(None)]
-        return None if value is None else convert(value, options[0], where, source)
+        if value is None or len(options) == 1:
+            return None if value is None else convert(value, options[0], where, source)
+        # several scalar types (a MiniGrid env's keyword arguments): the one the value has
+        matching = [h for h in options if h is type(value)]
+        if not matching:
+            fail(" or ".join(SCALAR_NAMES.get(h, h.__name__) for h in options))
+        return convert(value, matching[0], where, source)
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, dict):
             fail(f"a mapping with keys {', '.join(f.name for f in dataclasses.fields(hint))}")

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from typing import Any, Iterator
 
 # Studies whose agent is a torch network (PPO); the others never import torch.
-TORCH_STUDIES = frozenset({"keydoor"})
+TORCH_STUDIES = frozenset({"keydoor", "minigrid"})
 
 
 @contextmanager

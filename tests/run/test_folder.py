@@ -144,7 +144,7 @@ def test_a_retrain_killed_after_the_new_policy_leaves_no_old_results(run_copy, t
                                                                       monkeypatch):
     """Another budget trains again; killed once the new policy is written, the folder must not
     show the old results and report beside it."""
-    import xar_pipeline.studies.keydoor.training as training
+    import xar_pipeline.run.training as training
 
     class Killed(BaseException):
         pass
@@ -227,7 +227,7 @@ def test_a_failed_run_removes_nothing(tmp_path):
 
 def test_an_older_marker_without_hashes_reads_as_another_training(run_copy):
     """A marker of an older xar (no SHA-256, another fingerprint format): train again."""
-    from xar_pipeline.studies.keydoor.training import TRAINING_MARKER, load_finished_training
+    from xar_pipeline.run.training import TRAINING_MARKER, load_finished_training
 
     marker = json.loads((run_copy / TRAINING_MARKER).read_text())
     old = {k: v for k, v in marker.items() if k != "sha256"} | {"fingerprint": "0" * 64}

@@ -26,7 +26,11 @@ class PPOAgent(ActorCriticAgent):
             "MlpPolicy", env, n_steps=config.n_steps, batch_size=config.batch_size,
             n_epochs=config.n_epochs, learning_rate=_schedule(config), gamma=config.gamma,
             gae_lambda=config.gae_lambda, clip_range=config.clip_range,
-            ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)},
+            ent_coef=config.ent_coef,
+            # An image observation here is MiniGrid's encoding (object, colour and state
+            # codes of 0..10), not pixels: SB3's division by 255 would squash it to 0..0.04,
+            # and PPO on MiniGrid's DoorKey-5x5 then learns a fraction as fast.
+            policy_kwargs={"net_arch": list(config.net_arch), "normalize_images": False},
             seed=seed, device="cpu", verbose=0)
         return cls(model)
 

@@ -38,3 +38,12 @@ class PPOConfig:
         hidden = [n_inputs, *self.net_arch]
         layers = sum((a + 1) * b for a, b in zip(hidden, hidden[1:]))
         return 2 * layers + (hidden[-1] + 1) * (n_actions + 1)
+
+
+@dataclass(frozen=True)
+class TrainingConfig(PPOConfig):
+    """A manifest's ``training``: PPO's budget and hyperparameters, and how many episodes
+    evaluate the policy on held-out layouts."""
+
+    algorithm: str = field(default="ppo", metadata={"choices": ("ppo",)})
+    eval_episodes: int = field(default=300, metadata={"min": 1})

@@ -360,6 +360,7 @@ class MiniGridDynamics:
                                 "verifier keeps the mission's progress outside the grid, so a "
                                 "state cannot be restored; use a MiniGrid-* env")
         self.seed = seed
+        self.agent = None if agent is None else tuple(int(v) for v in agent)
         try:
             self.env.reset(seed=seed)
         except gym.error.DependencyNotInstalled as error:
@@ -458,3 +459,112 @@ def _outcome(env: gym.Env, reward: float, terminated: bool, truncated: bool) -> 
     obs = _minigrid(env).gen_obs()
     return (capture(env), float(reward), bool(terminated), bool(truncated),
             obs["image"].tobytes(), int(obs["direction"]))
+
+
+# -- one MiniGrid env as the study's env: layouts by env seed, states, egocentric images -------
+
+@dataclass(frozen=True)
+class MiniGridLayout:
+    """One layout of a MiniGrid env: MiniGrid's own seeded generation (``env_seed``), and
+    optionally the agent's pose ``(x, y, direction)`` instead of the one the reset drew."""
+
+    env_seed: int
+    agent: tuple[int, int, int] | None = None
+
+    @property
+    def layout_id(self) -> str:
+        pose = "" if self.agent is None else "-agent-" + "-".join(map(str, self.agent))
+        return f"seed-{self.env_seed}{pose}"
+
+    @property
+    def room(self) -> "MiniGridLayout":
+        """The layout itself: a pose is part of a MiniGrid layout (its world models' key)."""
+        return self
+
+    def to_dict(self) -> dict:
+        return {"env_seed": self.env_seed,
+                "agent": None if self.agent is None else list(self.agent)}
+
+
+class MiniGridTask(gym.Wrapper):
+    """A registered MiniGrid env seen as the key/door env is by the stages: episodes on given
+    layouts (env seeds), the egocentric image as the observation (what MiniGrid's own
+    ``ImgObsWrapper`` gives), and ``state``, ``set_state``, ``observe``, ``layout_id`` and
+    ``action_names`` for recording experience, planning and evaluating.
+
+    ``reset(seed=s)`` draws one of ``layouts`` with ``s`` (the same ``s``, the same layout);
+    ``reset(options={"layout": layout})`` takes that one. The reward is MiniGrid's own.
+    """
+
+    def __init__(self, name: str, layouts: Sequence[MiniGridLayout], kwargs: dict | None = None):
+        env = make_env(name, **(kwargs or {}))
+        super().__init__(env)
+        self.layouts = list(layouts)
+        self.observation_space = env.observation_space["image"]
+        base = _minigrid(env)
+        self.action_names: tuple[str, ...] = tuple(a.name for a in base.actions)[
+            :env.action_space.n]
+        self.layout: MiniGridLayout | None = None
+        self._draw = np.random.default_rng()
+
+    @property
+    def layout_id(self) -> str:
+        return self.layout.layout_id
+
+    @property
+    def max_steps(self) -> int:
+        return int(_minigrid(self.env).max_steps)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._draw = np.random.default_rng(seed)
+        layout = (options or {}).get("layout")
+        if layout is None:
+            layout = self.layouts[int(self._draw.integers(len(self.layouts)))]
+        self.layout = layout
+        obs, info = self.env.reset(seed=layout.env_seed)
+        if layout.agent is not None:
+            restore(self.env, _with_agent(self.env, capture(self.env), layout.agent))
+            obs = _minigrid(self.env).gen_obs()
+        return obs["image"], info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs["image"], reward, terminated, truncated, info
+
+    @property
+    def state(self) -> State:
+        return capture(self.env)
+
+    @property
+    def step_count(self) -> int:
+        return int(_minigrid(self.env).step_count)
+
+    @step_count.setter
+    def step_count(self, steps: int) -> None:  # rollouts from a plan's later step
+        _minigrid(self.env).step_count = steps
+
+    def set_state(self, state: State) -> None:
+        """Put the current episode's layout into ``state``, at episode step 0."""
+        restore(self.env, state)
+
+    def observe(self, state: State) -> np.ndarray:
+        """The image in ``state``, which the env is then in (the step count kept)."""
+        restore(self.env, state, step_count=self.step_count)
+        return _minigrid(self.env).gen_obs()["image"]
+
+
+def layout_signatures(name: str, seeds: Sequence[int], kwargs: dict | None = None
+                      ) -> dict[int, bytes]:
+    """What each env seed's reset generates, as bytes (the grid's encoding and the agent's
+    pose): two seeds with equal signatures make the same layout, so held-out seeds whose
+    layout some training seed also makes can be told from truly new ones."""
+    env = make_env(name, **(kwargs or {}))
+    base = _minigrid(env)
+    found = {}
+    for seed in seeds:
+        env.reset(seed=int(seed))
+        found[int(seed)] = (base.grid.encode().tobytes()
+                            + bytes([*map(int, base.agent_pos), int(base.agent_dir)]))
+    env.close()
+    return found

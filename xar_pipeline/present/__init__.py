@@ -13,6 +13,7 @@ from typing import Iterable, Mapping, Sequence
 
 from xar_pipeline.envs.keydoor import ahead_of, cell_at_offset
 from xar_pipeline.present.conditions import (
+    ACTED_ON,
     CONDITIONS,
     Choice,
     Edge,
@@ -79,8 +80,8 @@ def object_cells(edges: Iterable[Edge], concept: ActionConcept) -> set[ObjectAt]
     for state, action, _ in edges:
         for obj in placed:
             cells.add((obj.kind, cell_at_offset(state, *obj.offset)))
-        if not placed and action in ("pickup", "open"):
-            cells.add(("key" if action == "pickup" else "door", ahead_of(state)))
+        if not placed and action in ACTED_ON:
+            cells.add((ACTED_ON[action], ahead_of(state)))
     return cells
 
 

@@ -38,6 +38,9 @@ NO_USER_MODEL = "the scenario has no user model (no queries)"
 NO_IMPORTANT_SCENE = "no scene is important"
 NO_DIFFERENCE = "no scene differs between the agent's and the user's model"
 
+#: what an action acts on, in the cell ahead: the key/door room's actions and MiniGrid's
+ACTED_ON = {"pickup": "key", "open": "door", "toggle": "door"}
+
 #: one transition of a world model: (state, action name, next state)
 Edge = tuple[State, str, State]
 

@@ -2,10 +2,14 @@
 
 As in the paper's Fig. 5, a panel shows only what its scene is about: the agent, plus the
 key in a scene about the key, the door (in its wall) in a scene about the door, the goal in
-a scene about the goal; nothing else but the room's outer wall. Cells from which the scene's
-change is possible in the agent's world model are tinted; cells where the user expects it and
-the agent's model says it is impossible are crossed in red. A caption under the grid numbers
-the panel, "(1) take the key", so a strip reads in order.
+a scene about the goal; nothing else but the room's outer wall. In a MiniGrid env's room
+(:class:`~xar_pipeline.envs.minigrid_world.MiniGridDynamics`) the walls and lava stay, the
+room's structure, and of its objects (keys, doors, balls, boxes, goals) only those of the
+scene's concept are drawn, by type and colour; a door left out is drawn as the wall it is
+in. Cells from which the scene's change is possible in the agent's world model are tinted;
+cells where the user expects it and the agent's model says it is impossible are crossed in
+red. A caption under the grid numbers the panel, "(1) take the key", so a strip reads in
+order.
 """
 
 from __future__ import annotations
@@ -15,12 +19,13 @@ from typing import Iterable, Sequence
 
 import numpy as np
 from minigrid.core.grid import Grid
-from minigrid.core.world_object import Door, Goal, Key, Wall
+from minigrid.core.world_object import Door, Goal, Key, Wall, WorldObj
 from PIL import Image, ImageDraw, ImageFont
 
 from xar_pipeline._files import write_atomic
-from xar_pipeline.envs.keydoor import ahead_of
-from xar_pipeline.present.conditions import Edge
+from xar_pipeline.envs.keydoor import KeyDoorLayout, ahead_of
+from xar_pipeline.envs.minigrid_world import observation
+from xar_pipeline.present.conditions import ACTED_ON, Edge
 from xar_pipeline.types import Scene
 
 TILE = 32
@@ -30,47 +35,72 @@ POSSIBLE_ALPHA = 0.35
 IMPOSSIBLE = (255, 40, 40)
 
 
-#: what an action acts on, for a concept that does not say what it is about
-ACTED_ON = {"pickup": "key", "open": "door"}
+#: what a MiniGrid room always shows: its structure, not the things a scene is about
+STRUCTURE = frozenset({"wall", "lava", "floor"})
 
 
-def shown_objects(scene: Scene) -> set[str]:
-    """The kinds of object the scene is about ("key", "door", "goal"): its concept's objects,
-    whichever view found it; for a concept without them (built by hand, or read back from
-    results.json), what its action acts on."""
+def shown_objects(scene: Scene) -> set[tuple[str, str]]:
+    """The objects the scene is about, ``(kind, colour)`` ("key", "yellow"; colour "" where
+    the view that found the concept shows none): its concept's objects; for a concept
+    without them (built by hand, or read back from results.json), what its action acts on."""
     objects = scene.concept.objects
     if objects is None:
         acted_on = ACTED_ON.get(scene.transition.action)
-        return {acted_on} if acted_on and scene.concept.changes else set()
-    return {obj.kind for obj in objects}
+        return {(acted_on, "")} if acted_on and scene.concept.changes else set()
+    return {(obj.kind, obj.colour) for obj in objects}
 
 
 def marked_cells(edges: Iterable[Edge]) -> set[tuple[int, int]]:
     """Where a change happens: the cell ahead for taking a key or opening a door (the agent
     acts on it), else the cell the agent is in."""
-    return {ahead_of(state) if action in ("pickup", "open") else (state[0], state[1])
+    return {ahead_of(state) if action in ACTED_ON else (state[0], state[1])
             for state, action, _ in edges}
+
+
+def keydoor_grid(room: KeyDoorLayout, state, shown: set[tuple[str, str]]) -> Grid:
+    """The key/door room in ``state`` with only the ``shown`` kinds of object."""
+    kinds = {kind for kind, _ in shown}
+    size = room.size
+    grid = Grid(size, size)
+    grid.wall_rect(0, 0, size, size)
+    if "door" in kinds:
+        grid.vert_wall(room.wall_x, 1, size - 2)
+        door_open = bool(state[4])
+        grid.set(*room.door, Door("yellow", is_open=door_open, is_locked=not door_open))
+    if "key" in kinds:
+        for i, key in enumerate(room.keys):
+            if state[3] != i + 1:
+                grid.set(*key, Key("yellow"))
+    if "goal" in kinds:
+        grid.set(*room.goal, Goal())
+    return grid
+
+
+def minigrid_grid(room, state, shown: set[tuple[str, str]]) -> Grid:
+    """A MiniGrid env's room in ``state``: its walls and lava, and of its objects those
+    ``shown`` (a colour "" matches any), a door left out drawn as wall."""
+    observation(room.env, state)  # restores the state into the room's env
+    grid = room.env.unwrapped.grid.copy()
+    for index, obj in enumerate(grid.grid):
+        if obj is None or obj.type in STRUCTURE or _is_shown(obj, shown):
+            continue
+        grid.grid[index] = Wall() if obj.type == "door" else None
+    return grid
+
+
+def _is_shown(obj: WorldObj, shown: set[tuple[str, str]]) -> bool:
+    return (obj.type, obj.color) in shown or (obj.type, "") in shown
 
 
 def render_scene(room, scene: Scene, number: int, possible: Iterable[Edge],
                  crossed: Iterable[tuple[int, int]], path: str | Path, tile: int = TILE) -> Path:
-    """Write the panel of ``scene`` (``room`` a :class:`KeyDoorLayout`) to ``path``;
-    ``crossed`` are cells where the user expects an object the room does not have."""
+    """Write the panel of ``scene`` to ``path``: ``room`` a :class:`KeyDoorLayout` or a
+    MiniGrid env's :class:`~xar_pipeline.envs.minigrid_world.MiniGridDynamics`; ``crossed``
+    are cells where the user expects an object the room does not have."""
     state = scene.transition.state
     shown = shown_objects(scene)
-    size = room.size
-    grid = Grid(size, size)
-    grid.wall_rect(0, 0, size, size)
-    if "door" in shown:
-        grid.vert_wall(room.wall_x, 1, size - 2)
-        door_open = bool(state[4])
-        grid.set(*room.door, Door("yellow", is_open=door_open, is_locked=not door_open))
-    if "key" in shown:
-        for i, key in enumerate(room.keys):
-            if state[3] != i + 1:
-                grid.set(*key, Key("yellow"))
-    if "goal" in shown:
-        grid.set(*room.goal, Goal())
+    grid = (keydoor_grid if isinstance(room, KeyDoorLayout) else minigrid_grid)(room, state, shown)
+    width, height = grid.width * tile, grid.height * tile
     image = grid.render(tile, (state[0], state[1]), state[2]).astype(float)
     for x, y in marked_cells(possible):
         if isinstance(grid.get(x, y), Wall):
@@ -79,9 +109,8 @@ def render_scene(room, scene: Scene, number: int, possible: Iterable[Edge],
         floor = cell.max(axis=-1) < 40  # tint the floor only: objects keep their colours
         cell[floor] = (1 - POSSIBLE_ALPHA) * cell[floor] + POSSIBLE_ALPHA * POSSIBLE_TINT
     font = ImageFont.load_default(size=14)
-    caption = caption_lines(f"({number}) {scene.concept.name}", font, size * tile - 8)
-    panel = Image.new("RGB", (size * tile, size * tile + CAPTION_HEIGHT * len(caption)),
-                      "white")
+    caption = caption_lines(f"({number}) {scene.concept.name}", font, width - 8)
+    panel = Image.new("RGB", (width, height + CAPTION_HEIGHT * len(caption)), "white")
     panel.paste(Image.fromarray(image.astype(np.uint8)), (0, 0))
     draw = ImageDraw.Draw(panel)
     for x, y in crossed:
@@ -90,7 +119,7 @@ def render_scene(room, scene: Scene, number: int, possible: Iterable[Edge],
         draw.line(box, fill=IMPOSSIBLE, width=3)
         draw.line((box[0], box[3], box[2], box[1]), fill=IMPOSSIBLE, width=3)
     for i, line in enumerate(caption):
-        draw.text((4, size * tile + 3 + i * CAPTION_HEIGHT), line, fill="black", font=font)
+        draw.text((4, height + 3 + i * CAPTION_HEIGHT), line, fill="black", font=font)
     return write_atomic(Path(path), lambda tmp: panel.save(tmp, format="PNG"))
 
 

@@ -9,8 +9,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from xar_pipeline.envs.keydoor import DIRECTION_NAMES, Cell, ahead_of
+from xar_pipeline.envs.keydoor import (
+    DIRECTION_NAMES,
+    Cell,
+    KeyDoorLayout,
+    ahead_of,
+    cell_at_offset,
+)
 from xar_pipeline.present.conditions import (
+    ACTED_ON,
     NO_DIFFERENCE,
     NO_IMPORTANT_SCENE,
     NO_USER_MODEL,
@@ -49,8 +56,14 @@ def scene_phrase(scene: Scene, room, locations: Mapping[str, Cell], take: str = 
         return f"{name} at {place(cell, locations)}"
     if scene.concept.changes:
         return name
-    return ("go straight " + DIRECTION_NAMES[t.state[2] % 4] if t.action == "forward"
-            else "turn " + t.action if t.action in ("left", "right") else f"try to {t.action}")
+    return plain_phrase(t)
+
+
+def plain_phrase(transition) -> str:
+    """A step whose concept is about nothing: "go straight south", "turn left"."""
+    action = transition.action
+    return ("go straight " + DIRECTION_NAMES[transition.state[2] % 4] if action == "forward"
+            else "turn " + action if action in ("left", "right") else f"try to {action}")
 
 
 def because(denied: Sequence[tuple[str, Cell]], revealed: Sequence[tuple[str, Cell]],
@@ -106,34 +119,40 @@ def explain_choice(choice: Choice, scenes: Sequence[Scene], room,
     chosen = [by_step[step] for step in choice.steps]
     if not chosen:
         return nothing_to_show(choice, scenes)
+    if isinstance(room, KeyDoorLayout):
+        def phrase(scene: Scene, take: str = "get") -> str:
+            return scene_phrase(scene, room, locations, take)
+    else:  # any MiniGrid env's room: the concept's own words and objects
+        def phrase(scene: Scene, take: str = "get") -> str:
+            return object_phrase(scene, room, locations, take)
     if choice.condition == "all":
-        return sequence_sentence(chosen, room, locations)
-    sentence = f"I am going to {scene_phrase(chosen[0], room, locations)}"
+        return sequence_sentence(chosen, phrase, locations)
+    sentence = f"I am going to {phrase(chosen[0])}"
     if not denied and revealed and sentence.endswith(place(revealed[0][1], locations)):
         revealed = ()  # "get the key at B because the key is at B" says nothing more
     reason = because(denied, revealed, locations)
     return sentence + (f" because {reason}." if reason else ".")
 
 
-def sequence_sentence(scenes: Sequence[Scene], room, locations: Mapping[str, Cell]) -> str:
+def sequence_sentence(scenes: Sequence[Scene], phrase, locations: Mapping[str, Cell]) -> str:
     """Every step, moves in one heading merged: "After going straight south, I am going to
-    pick up the key at location B, ..."; moves before the first pickup or door go first."""
+    pick up the key at location B, ..."; moves before the first pickup or door go first.
+    ``phrase(scene, take)`` says a step that acts on a thing."""
     phrases: list[str] = []
+    first_act = None
     for scene in scenes:
         t = scene.transition
         if t.action == "forward" and t.next_state[:2] != t.state[:2]:
-            phrase = "go straight " + DIRECTION_NAMES[t.state[2] % 4]
+            phrase_ = "go straight " + DIRECTION_NAMES[t.state[2] % 4]
             if t.terminated:  # the step onto the goal ends the episode
-                phrase = f"reach the goal at {place(room.goal, locations)}"
-            if not phrases or phrases[-1] != phrase:
-                phrases.append(phrase)
-        elif t.action in ("pickup", "open") and t.next_state != t.state:
-            phrases.append(scene_phrase(scene, room, locations, take="pick up"))
-    first_act = next((i for i, p in enumerate(phrases)
-                      if p.startswith(("pick up", "open"))), len(phrases))
+                phrase_ = f"reach the goal at {place(t.next_state[:2], locations)}"
+            if not phrases or phrases[-1] != phrase_:
+                phrases.append(phrase_)
+        elif t.action in ACTED_ON and t.next_state != t.state:
+            first_act = len(phrases) if first_act is None else first_act
+            phrases.append(phrase(scene, take="pick up"))
+    first_act = first_act or 0  # no act: every phrase is said after "I am going to"
     before, rest = phrases[:first_act], phrases[first_act:]
-    if not rest:
-        before, rest = [], phrases
     intro = f"After {_join([_gerund(p) for p in before])}, I" if before else "I"
     return f"{intro} am going to {_join(rest)}."
 
@@ -147,6 +166,47 @@ def _join(parts: Sequence[str]) -> str:
     if len(parts) <= 2:
         return " and ".join(parts)
     return ", ".join(parts[:-1]) + ", and " + parts[-1]
+
+
+#: what heading for a thing is said as, by its kind: the intention (Fig. 7's "I am going to
+#: get the key at location B" while the robot walks there)
+INTENTIONS = {"key": "get the {}", "ball": "get the {}", "box": "get to the {}",
+              "door": "go to the {}", "goal": "reach the {}"}
+
+
+def object_phrase(scene: Scene, room, locations: Mapping[str, Cell], take: str = "get") -> str:
+    """A step in any MiniGrid env's room, from its concept's name and objects: "pick up the
+    yellow key at (1,2)", "open the yellow door at location B", "get the yellow key at (1,2)"
+    for "move toward the yellow key"; a step that acts on a thing its concept does not name
+    says the thing in the cell ahead ("pick up the red ball at (3,1)")."""
+    t, concept = scene.transition, scene.concept
+    placed = [o for o in concept.objects or () if o.offset is not None]
+    where = "" if not placed else (
+        f" at {place(cell_at_offset(t.state, *placed[0].offset), locations)}")
+    name = concept.name
+    if name.startswith(("move toward the ", "turn toward the ")) and placed:
+        thing = name.split(" the ", 1)[1]
+        kind = placed[0].kind
+        return INTENTIONS.get(kind, "move toward the {}").format(thing) + where
+    if t.action in ACTED_ON and t.next_state != t.state and not name.startswith(
+            ("pick up", "open", "unlock", "drop", "close")):
+        thing = thing_ahead(room, t.state)
+        verb = take if t.action == "pickup" else "open"
+        return f"{verb} the {thing} at {place(ahead_of(t.state), locations)}"
+    if name.startswith("pick up the ") and take != "pick up":
+        name = take + name[len("pick up"):]
+    if concept.changes:
+        return name + where
+    return plain_phrase(t)
+
+
+def thing_ahead(room, state) -> str:
+    """What lies in the cell the agent faces in ``state``, in MiniGrid's words: "yellow key"."""
+    room.observation(state)  # restores the state into the room's env
+    found = room.env.unwrapped.grid.get(*ahead_of(state))
+    if found is None:
+        return "floor"
+    return found.type if found.type in ("goal", "lava", "wall") else f"{found.color} {found.type}"
 
 
 def _key_cell(room, transition) -> Cell | None:

@@ -22,8 +22,9 @@ Experience = dict[str, Counter]
 class ExperienceRecorder(gym.Wrapper):
     """Counts every transition the wrapped env makes, per layout.
 
-    The unwrapped env must expose ``state`` (the abstract state), ``layout_id`` and
-    ``action_names``; :class:`~xar_pipeline.envs.keydoor.KeyDoorEnv` does.
+    The wrapped env must expose ``state`` (the abstract state), ``layout_id`` and
+    ``action_names``: :class:`~xar_pipeline.envs.keydoor.KeyDoorEnv` does, and
+    :class:`~xar_pipeline.envs.minigrid_world.MiniGridTask` for any MiniGrid env.
     """
 
     def __init__(self, env: gym.Env, experience: Experience | None = None):
@@ -31,12 +32,12 @@ class ExperienceRecorder(gym.Wrapper):
         self.experience: Experience = {} if experience is None else experience
 
     def step(self, action):
-        base = self.env.unwrapped
-        state = base.state
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        transition = Transition(state, base.action_names[int(action)], base.state,
+        task = self.env
+        state = task.state
+        obs, reward, terminated, truncated, info = task.step(action)
+        transition = Transition(state, task.action_names[int(action)], task.state,
                                 float(reward), bool(terminated))
-        self.experience.setdefault(base.layout_id, Counter())[transition] += 1
+        self.experience.setdefault(task.layout_id, Counter())[transition] += 1
         return obs, reward, terminated, truncated, info
 
 

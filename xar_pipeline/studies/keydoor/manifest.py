@@ -2,23 +2,16 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from xar_pipeline.agents.ppo_config import MAX_PARAMETERS, PPOConfig
-from xar_pipeline.agents.sb3 import (
-    ALGORITHMS,
-    AlgorithmMismatch,
-    PolicyZip,
-    SpaceMismatch,
-    check_policy_zip,
-)
+from xar_pipeline.agents.policy_file import PolicyConfig, read_policy
+from xar_pipeline.agents.ppo_config import MAX_PARAMETERS, TrainingConfig
 from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
 from xar_pipeline.envs.keydoor import (
     OBSERVATION_MODES,
+    KeyDoorEnv,
     KeyDoorLayout,
     count_placements,
     keydoor_spaces,
@@ -42,22 +35,6 @@ class EnvConfig:
     n_keys: int = field(default=1, metadata={"min": 1, "max": 3})
     max_steps: int | None = field(default=None, metadata={"min": 1})
     holdout_fraction: float = field(default=0.2, metadata={"min": 0.01, "max": 0.9})
-
-
-@dataclass(frozen=True)
-class TrainingConfig(PPOConfig):
-    algorithm: str = field(default="ppo", metadata={"choices": ("ppo",)})
-    eval_episodes: int = field(default=300, metadata={"min": 1})
-
-
-@dataclass(frozen=True)
-class PolicyConfig:
-    """An agent trained elsewhere: the zip SB3's ``model.save`` wrote, explained instead of
-    training one. A relative ``path`` is read from the current directory."""
-
-    #: quoted whole in errors (a path cut short names no file), so bounded here
-    path: str = field(metadata={"max_length": 1024})
-    algorithm: str = field(default="ppo", metadata={"choices": tuple(ALGORITHMS)})
 
 
 @dataclass(frozen=True)
@@ -104,6 +81,21 @@ class Manifest(ManifestBase):
         return KeyDoorLayout(self.env.size, scenario.layout.keys, scenario.layout.door,
                              scenario.layout.agent)
 
+    def make_env(self, layouts: list[KeyDoorLayout]) -> KeyDoorEnv:
+        """The env of the manifest, drawing one of ``layouts`` at each reset."""
+        return KeyDoorEnv(size=self.env.size, layouts=layouts, observation=self.env.observation,
+                          max_steps=self.env.max_steps)
+
+    def spaces(self):
+        """The env's observation and action spaces (a policy from elsewhere must have them)."""
+        return keydoor_spaces(self.env.size, self.env.observation)
+
+    def space_fix(self) -> str:
+        """What to do about a policy whose spaces are not the env's."""
+        return (f"train it on gymnasium.make('xar/KeyDoor-v0', size={self.env.size}, "
+                f"observation={self.env.observation!r}), or set env.size and env.observation "
+                "to the ones it was trained on")
+
 
 #: the most rooms :func:`all_layouts` may try, checked before a run starts (two keys in a 9x9
 #: room, 9,065 placements, take about 40 s); the policy's weights are held to MAX_PARAMETERS
@@ -136,47 +128,6 @@ def check(manifest: Manifest, source: str) -> None:
                                     f"{manifest.env.size - 2} for x and y")
     if manifest.policy is not None:
         read_policy(manifest, source)
-
-
-def read_policy(manifest: Manifest, source: str) -> PolicyZip:
-    """The manifest's ``policy`` zip, read as data and checked against the env as far as its
-    readable settings tell (no torch: ``xar validate`` runs this); a :class:`ManifestError`
-    naming the file and what to do otherwise. Beside a policy, training settings would be
-    recorded as if they had been used, so only ``training.eval_episodes`` may be given."""
-    unused = TrainingConfig(eval_episodes=manifest.training.eval_episodes)
-    given = [f.name for f in dataclasses.fields(TrainingConfig)
-             if getattr(manifest.training, f.name) != getattr(unused, f.name)]
-    if given:
-        raise ManifestError(f"{source}: training: {', '.join(given)} given beside policy; a run "
-                            "with a policy trains nothing, so only training.eval_episodes "
-                            "applies: remove the others")
-    path = Path(manifest.policy.path)
-    if not path.is_file():
-        raise ManifestError(f"{source}: policy.path: got {str(path)!r}: no such file (a relative "
-                            f"path is read from the current directory, {Path.cwd()}); allowed: "
-                            "a zip that stable-baselines3's model.save wrote")
-    try:
-        policy = PolicyZip.read(path)
-        check_policy_zip(policy, manifest.policy.algorithm,
-                         *keydoor_spaces(manifest.env.size, manifest.env.observation))
-    except ValueError as exc:
-        raise policy_error(manifest, source, exc) from None
-    return policy
-
-
-def policy_error(manifest: Manifest, source: str, exc: ValueError) -> ManifestError:
-    """One line: the policy file, what is wrong with it, and what to do."""
-    env = manifest.env
-    if isinstance(exc, SpaceMismatch):
-        fix = (f"train it on gymnasium.make('xar/KeyDoor-v0', size={env.size}, observation="
-               f"{env.observation!r}), or set env.size and env.observation to the ones it was "
-               "trained on")
-    elif isinstance(exc, AlgorithmMismatch):
-        fix = (f"set policy.algorithm: {exc.found}" if exc.found else
-               f"set policy.algorithm to the one that trained it ({', '.join(ALGORITHMS)})")
-    else:
-        fix = "give policy.path a zip that stable-baselines3's model.save wrote"
-    return ManifestError(f"{source}: policy.path: {manifest.policy.path!r}: {exc}; {fix}")
 
 
 def _check_sizes(manifest: Manifest, source: str) -> None:

@@ -54,12 +54,8 @@ from xar_pipeline.studies.keydoor.results import (
     ScenarioResult,
     UserModelResult,
 )
-from xar_pipeline.studies.keydoor.training import (
-    make_env,
-    policy_record,
-    split_layouts,
-    trained_agent,
-)
+from xar_pipeline.run.training import policy_record, trained_agent
+from xar_pipeline.studies.keydoor.training import split_layouts
 from xar_pipeline.studies.keydoor.views import model_view, scenario_rewards, subjective_view
 from xar_pipeline.types import Scene
 from xar_pipeline.user_model import estimate_from_queries, parse_query
@@ -152,7 +148,7 @@ def evaluate(manifest: Manifest, agent: PPOAgent, held_out: list[KeyDoorLayout],
     """The policy on layouts never trained on: as the agent acts (sampling, the paper's
     probabilistic policy, which every later stage uses) and greedily."""
     sampled, greedy = (
-        evaluate_policy(agent, lambda: make_env(manifest, held_out), held_out,
+        evaluate_policy(agent, lambda: manifest.make_env(held_out), held_out,
                         manifest.training.eval_episodes, seed, deterministic=deterministic)
         for deterministic in (False, True))
     return {"success_rate": sampled.success_rate, "mean_return": sampled.mean_return,
@@ -164,7 +160,7 @@ def room_world_models(manifest: Manifest, agent: PPOAgent, experience, rooms: di
                       seed: int) -> RoomWorldModels:
     """Each room's learned model (its training experience, topped up by exploration) and
     ideal one (breadth-first search), saved and compared."""
-    recorder = ExperienceRecorder(make_env(manifest, list(rooms.values())), experience)
+    recorder = ExperienceRecorder(manifest.make_env(list(rooms.values())), experience)
     learned, ideal, entries = {}, {}, {}
     for room_id, room in sorted(rooms.items()):
         episodes = explore(recorder, agent, room, manifest.world_model.min_transitions,
@@ -257,7 +253,7 @@ def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
     room = layout.room
 
     def make_room_env() -> KeyDoorEnv:
-        return make_env(manifest, [room])
+        return manifest.make_env([room])
 
     start = layout.start_states()[0]
     steps = plan(make_room_env, agent, start, seed)

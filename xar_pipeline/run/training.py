@@ -1,0 +1,233 @@
+"""Training a PPO agent on a study's layouts with experience recorded, and the finished
+training a run folder keeps (``policy.zip``, ``experience.npz``, ``training.json``) and a rerun
+reuses; a policy is loaded as data (:meth:`PPOAgent.load`). The key/door and MiniGrid studies
+use these.
+
+A study's manifest says what its env is: ``manifest.make_env(layouts)`` an env that draws
+one of ``layouts`` at each reset (the key/door env, or a
+:class:`~xar_pipeline.envs.minigrid_world.MiniGridTask`), and ``manifest.spaces()`` its
+observation and action spaces; ``manifest.training`` is a
+:class:`~xar_pipeline.agents.ppo_config.PPOConfig` with ``eval_episodes``.
+
+With a manifest's ``policy:`` the agent was trained elsewhere: nothing is trained, the zip is
+loaded as data (:func:`~xar_pipeline.agents.sb3.load_sb3`) and copied into the run folder as
+its ``policy.zip``, with no training marker, so that no later run takes it for a finished
+xar training. It comes with no experience: the learned world models are built from the
+exploration episodes the world-model stage runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from tqdm import tqdm
+
+from xar_pipeline import __version__
+from xar_pipeline._files import write_atomic, write_json
+from xar_pipeline.agents import evaluate_policy
+from xar_pipeline.agents.policy_file import policy_error, read_policy
+from xar_pipeline.errors import RunFolderError
+from xar_pipeline.run.folder import keep
+from xar_pipeline.run.seeds import Seeds
+from xar_pipeline.world_model import (
+    ExperienceRecorder,
+    load_experience,
+    merge_experience,
+    save_experience,
+)
+
+if TYPE_CHECKING:
+    from xar_pipeline.agents.ppo import PPOAgent
+
+POLICY_FILE = "policy.zip"
+EXPERIENCE_FILE = "experience.npz"
+TRAINING_MARKER = "training.json"  # written last: its presence means training finished
+#: what the marker holds, key -> type; it records the SHA-256 of each of TRAINING_FILES
+MARKER_KEYS = {"fingerprint": str, "sha256": dict, "timesteps": int, "checks": list,
+               "seconds": (int, float), "seconds_checking": (int, float)}
+TRAINING_FILES = (POLICY_FILE, EXPERIENCE_FILE)
+#: the marker's format, part of the fingerprint: 2 records the files' SHA-256, so a marker
+#: of an older xar (none) reads as another training, and the run trains again
+MARKER_FORMAT = 2
+
+
+def trained_agent(manifest, train_layouts: list, out: Path, seeds: Seeds, log):
+    """The agent, its experience and its training log: the finished training in ``out`` when
+    it has the same settings, else a new one (saved, its marker written last); with the
+    manifest's ``policy``, that agent (:func:`external_agent`)."""
+    if manifest.policy is not None:
+        return external_agent(manifest, out, log)
+    fingerprint = training_fingerprint(manifest, train_layouts)
+    reused = load_finished_training(out, fingerprint, manifest)
+    if reused is not None:
+        log(f"reusing the finished training in {out / TRAINING_MARKER}")
+        for name in (*TRAINING_FILES, TRAINING_MARKER):
+            keep(out / name)  # the run folder's own: not stale
+        return reused
+    # A marker of another training must not outlive this one, whatever stops it.
+    (out / TRAINING_MARKER).unlink(missing_ok=True)
+    agent, experience, training_log = train(manifest, train_layouts, seeds["train"],
+                                            seeds["check"])
+    agent.save(out / POLICY_FILE)
+    save_experience(experience, out / EXPERIENCE_FILE)
+    hashes = {name: file_sha256(out / name) for name in TRAINING_FILES}
+    write_json(out / TRAINING_MARKER, {"fingerprint": fingerprint, "sha256": hashes,
+                                       **training_log})
+    return agent, experience, training_log
+
+
+def external_agent(manifest, out: Path, log):
+    """The agent of the manifest's ``policy`` zip, its (empty) experience and a log that says
+    where it came from (``source``: path, SHA-256, algorithm) instead of training checks.
+
+    The zip is read once: the bytes loaded are the bytes hashed and copied. A policy that does
+    not fit the env is a :class:`ManifestError` naming the file, before any file of the run is
+    written.
+    """
+    from xar_pipeline.agents.sb3 import load_sb3  # torch: only a run loads it
+
+    started, spec = time.perf_counter(), manifest.policy
+    source = f"manifest {manifest.name!r}"  # the runner is not told the manifest's file
+    policy = read_policy(manifest, source)  # again: the file may have changed since
+    try:
+        agent = load_sb3(policy, spec.algorithm, *manifest.spaces())
+    except ValueError as exc:
+        raise policy_error(manifest, source, exc) from None
+    log(f"explaining the {spec.algorithm.upper()} policy in {spec.path}; nothing is trained")
+    # The folder's training, if any, is no longer the policy it explains.
+    (out / TRAINING_MARKER).unlink(missing_ok=True)
+    write_atomic(out / POLICY_FILE, lambda tmp: tmp.write_bytes(policy.content))
+    origin = {"path": spec.path, "sha256": hashlib.sha256(policy.content).hexdigest(),
+              "algorithm": spec.algorithm}
+    return agent, {}, {"timesteps": policy.timesteps, "source": origin,
+                       "seconds": time.perf_counter() - started}
+
+
+def policy_record(training_log: dict) -> dict:
+    """What results.json's ``policy`` says of where the policy came from: the training's
+    steps and checks, or an external policy's ``source`` and the steps SB3 counted."""
+    record = {"timesteps": training_log["timesteps"], "path": POLICY_FILE}
+    if "source" in training_log:
+        return {**record, "source": training_log["source"]}
+    return {**record, "checks": training_log["checks"]}
+
+
+def training_fingerprint(manifest, train_layouts: list) -> str:
+    """What a finished training depends on; a rerun with the same fingerprint reuses it."""
+    training = {k: v for k, v in manifest.to_dict()["training"].items() if k != "eval_episodes"}
+    settings = {"xar_version": __version__, "env": manifest.to_dict()["env"],
+                "training": training, "seed": manifest.seed,
+                "layouts": [l.layout_id for l in train_layouts], "marker": MARKER_FORMAT}
+    return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
+
+
+def load_finished_training(out: Path, fingerprint: str, manifest):
+    """The finished training in ``out`` (agent, experience, log) if its marker has this
+    fingerprint; None if there is none or it is another training. A marker xar did not
+    write, a file missing, or one that is not the file the marker recorded (copied from
+    another run, damaged) is a :class:`RunFolderError` naming it."""
+    marker = out / TRAINING_MARKER
+    if not marker.is_file():
+        return None
+    log = read_training_marker(marker)
+    if log["fingerprint"] != fingerprint:
+        return None
+    check_marker(marker, log)
+    for name in TRAINING_FILES:
+        path = out / name
+        if not path.is_file():
+            raise RunFolderError(f"{path}: missing although {marker} says training "
+                                 "finished; delete the marker to train again")
+        if file_sha256(path) != log["sha256"][name]:
+            raise RunFolderError(f"{path}: not the file {marker.name} recorded (its SHA-256 "
+                                 "differs: copied from another run, or damaged); delete "
+                                 f"{marker} to train again")
+    return load_policy(manifest, out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
+
+
+def read_training_marker(marker: Path) -> dict:
+    """The marker's contents: a JSON object with a ``fingerprint``, else an error."""
+    try:
+        log = json.loads(marker.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:  # ValueError: not JSON, or not UTF-8
+        raise _not_a_marker(marker, f"unreadable: {exc}") from None
+    if not isinstance(log, dict) or not isinstance(log.get("fingerprint"), str):
+        raise _not_a_marker(marker, "no 'fingerprint'")
+    return log
+
+
+def check_marker(marker: Path, log: dict) -> None:
+    """An error unless ``log`` has every key of a marker, of its type."""
+    for key, kind in MARKER_KEYS.items():
+        if not isinstance(log.get(key), kind):
+            raise _not_a_marker(marker, f"{key!r} missing or of the wrong type")
+    for name in TRAINING_FILES:
+        if not isinstance(log["sha256"].get(name), str):
+            raise _not_a_marker(marker, f"no SHA-256 of {name}")
+    for check in log["checks"]:
+        if not (isinstance(check, dict) and isinstance(check.get("timesteps"), int)
+                and isinstance(check.get("success_rate"), (int, float))):
+            raise _not_a_marker(marker, "'checks' holds an entry without timesteps and "
+                                "success_rate")
+
+
+def _not_a_marker(marker: Path, why: str) -> RunFolderError:
+    return RunFolderError(f"{marker}: not a training marker written by xar ({why}); delete it "
+                          "to train again")
+
+
+def file_sha256(path: Path) -> str:
+    with open(path, "rb") as file:
+        return hashlib.file_digest(file, "sha256").hexdigest()
+
+
+def load_policy(manifest, path: Path) -> PPOAgent:
+    """The saved policy of a training with the manifest's settings (its spaces are the env's)."""
+    from xar_pipeline.agents.ppo import PPOAgent  # torch: only a run loads it
+
+    return PPOAgent.load(path, *manifest.spaces())
+
+
+def train(manifest, train_layouts: list, seed: int, check_seed: int):
+    """Train PPO on ``train_layouts`` until it succeeds often enough there, or the budget ends.
+
+    Returns the agent, the experience recorded in every env copy, and a log of the checks.
+    """
+    cfg = manifest.training
+    recorders: list[ExperienceRecorder] = []
+
+    def make_recorded_env(_: int) -> ExperienceRecorder:
+        recorders.append(ExperienceRecorder(manifest.make_env(train_layouts)))
+        return recorders[-1]
+
+    from xar_pipeline.agents.ppo import PPOAgent, make_vec_env  # torch: a run only
+
+    agent = PPOAgent.create(make_vec_env(make_recorded_env, cfg.n_envs, seed), cfg, seed)
+    checks, started, seconds_checking = [], time.perf_counter(), 0.0
+
+    def on_step(timesteps: int) -> bool:
+        """Advance the bar; every ``check_every`` steps, check and maybe stop."""
+        nonlocal seconds_checking
+        bar.update(timesteps - bar.n)
+        if timesteps < (len(checks) + 1) * cfg.check_every:
+            return True
+        check_started = time.perf_counter()
+        # Greedy: a sampling policy reaches the goal long before it goes there directly.
+        check = evaluate_policy(agent, lambda: manifest.make_env(train_layouts),
+                                train_layouts, cfg.check_episodes, check_seed)
+        seconds_checking += time.perf_counter() - check_started
+        checks.append({"timesteps": timesteps, "success_rate": check.success_rate})
+        bar.set_postfix(success=f"{check.success_rate:.2f}")
+        return check.success_rate < cfg.stop_at_success
+
+    with tqdm(total=cfg.total_timesteps, desc="train PPO", unit="step", file=sys.stderr,
+              disable=None, mininterval=1.0) as bar:
+        agent.learn(cfg.total_timesteps, on_step)
+    log = {"timesteps": agent.timesteps, "checks": checks,
+           "seconds": time.perf_counter() - started, "seconds_checking": seconds_checking}
+    return agent, merge_experience(r.experience for r in recorders), log

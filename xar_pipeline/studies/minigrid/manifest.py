@@ -1,0 +1,140 @@
+"""The MiniGrid study's manifest (``env.id: minigrid``): any registered MiniGrid env, its
+layouts drawn by MiniGrid's own seeded generation, and its checks."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from gymnasium import spaces
+
+from xar_pipeline.agents.policy_file import PolicyConfig, read_policy
+from xar_pipeline.agents.ppo_config import MAX_PARAMETERS, TrainingConfig
+from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
+from xar_pipeline.errors import LayoutError, ManifestError
+from xar_pipeline.importance import ImportanceConfig
+
+#: the largest integer keyword argument an env may be given: MiniGrid's sizes and counts are
+#: small, and a grid is allocated before anything could check it
+MAX_KWARG = 64
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    id: str = field(default="minigrid", metadata={"choices": ("minigrid",)})
+    #: a registered MiniGrid env id, made with gymnasium.make(name, **kwargs)
+    name: str = field(default="MiniGrid-DoorKey-5x5-v0", metadata={"max_length": 100})
+    kwargs: dict[str, bool | int | float | str] = field(default_factory=dict)
+    #: env seeds 0 .. train_seeds - 1 are trained on (with the scenarios' seeds) ...
+    train_seeds: int = field(default=10_000, metadata={"min": 1, "max": 1_000_000})
+    #: ... and the next held_out_seeds, never trained on, evaluate the policy
+    held_out_seeds: int = field(default=200, metadata={"min": 1, "max": 100_000})
+
+
+@dataclass(frozen=True)
+class WorldModelConfig:
+    min_transitions: int = field(default=2000, metadata={"min": 0})
+    max_exploration_episodes: int = field(default=200, metadata={"min": 0})
+    #: the ideal world model's breadth-first search stops with an error beyond this
+    max_states: int = field(default=200_000, metadata={"min": 1, "max": 2_000_000})
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    id: str = field(metadata=FILE_NAME)
+    #: the layout: MiniGrid's generation with this env seed
+    env_seed: int = field(metadata={"min": 0, "max": 2**31 - 1})
+    #: where the agent starts, [x, y, direction 0 east .. 3 north]; the reset's pose if absent
+    agent: tuple[int, int, int] | None = None
+    #: names for cells the explanations mention: {A: [1, 2]} -> "location A"
+    locations: dict[str, tuple[int, int]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MiniGridManifest(ManifestBase):
+    env: EnvConfig = EnvConfig()
+    training: TrainingConfig = TrainingConfig()
+    policy: PolicyConfig | None = None   # an agent trained elsewhere, instead of training
+    world_model: WorldModelConfig = WorldModelConfig()
+    importance: ImportanceConfig | None = ImportanceConfig()
+    scenarios: tuple[ScenarioConfig, ...] = ()
+
+    def layout(self, scenario: ScenarioConfig):
+        from xar_pipeline.envs.minigrid_world import MiniGridLayout
+
+        return MiniGridLayout(scenario.env_seed, scenario.agent)
+
+    def train_layouts(self) -> list:
+        """Env seeds 0 .. train_seeds - 1, then the scenarios' layouts (always trained on:
+        their learned world models come from that experience)."""
+        from xar_pipeline.envs.minigrid_world import MiniGridLayout
+
+        layouts = [MiniGridLayout(seed) for seed in range(self.env.train_seeds)]
+        return layouts + [self.layout(s) for s in self.scenarios
+                          if s.agent is not None or s.env_seed >= self.env.train_seeds]
+
+    def held_out_layouts(self) -> list:
+        """The held-out seeds after the training ones, less any a scenario trains on."""
+        from xar_pipeline.envs.minigrid_world import MiniGridLayout
+
+        first, scenario_seeds = self.env.train_seeds, {s.env_seed for s in self.scenarios}
+        return [MiniGridLayout(seed) for seed in range(first, first + self.env.held_out_seeds)
+                if seed not in scenario_seeds]
+
+    def make_env(self, layouts: list):
+        """The env of the manifest, drawing one of ``layouts`` at each reset."""
+        from xar_pipeline.envs.minigrid_world import MiniGridTask
+
+        return MiniGridTask(self.env.name, layouts, self.env.kwargs)
+
+    def spaces(self) -> tuple[spaces.Box, spaces.Discrete]:
+        """The egocentric image MiniGrid's ``ImgObsWrapper`` gives, and the env's actions."""
+        env = self.make_env([])
+        try:
+            return env.observation_space, env.action_space
+        finally:
+            env.close()
+
+    def space_fix(self) -> str:
+        """What to do about a policy whose spaces are not the env's."""
+        kwargs = "".join(f", {k}={v!r}" for k, v in self.env.kwargs.items())
+        return (f"train it on ImgObsWrapper(gymnasium.make({self.env.name!r}{kwargs})), "
+                "MiniGrid's egocentric image (see docs/train_elsewhere.py), or set env.name "
+                "and env.kwargs to the ones it was trained on")
+
+
+def check(manifest: MiniGridManifest, source: str) -> None:
+    """The env exists and is one whose states can be restored and stepped (deterministic),
+    every scenario's layout and pose are valid, the policy fits: before anything trains."""
+    from xar_pipeline.envs.minigrid_world import MiniGridDynamics
+
+    env = manifest.env
+    for key, value in env.kwargs.items():
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_KWARG:
+            raise ManifestError(f"{source}: env.kwargs.{key}: got {value}; allowed: at most "
+                                f"{MAX_KWARG} (MiniGrid's sizes and counts are small)")
+        if isinstance(value, str) and len(value) > 100:
+            raise ManifestError(f"{source}: env.kwargs.{key}: a string of {len(value)} "
+                                "characters; allowed: at most 100")
+    if not manifest.scenarios:
+        raise ManifestError(f"{source}: scenarios: missing or empty; a MiniGrid run explains at "
+                            "least one scenario: - {id: s1, env_seed: 7}")
+    unique_names([s.id for s in manifest.scenarios], "scenarios[{}].id", source)
+    try:
+        seen, actions = manifest.spaces()
+    except ManifestError as exc:
+        raise ManifestError(f"{source}: {exc}") from None
+    weights = manifest.training.parameter_count(int(np.prod(seen.shape)), int(actions.n))
+    if weights > MAX_PARAMETERS:
+        raise ManifestError(f"{source}: training.net_arch: got {list(manifest.training.net_arch)}"
+                            f", a policy of {weights:,} weights; allowed: at most "
+                            f"{MAX_PARAMETERS:,} (narrower or fewer layers)")
+    for i, scenario in enumerate(manifest.scenarios):
+        try:
+            MiniGridDynamics(env.name, scenario.env_seed, agent=scenario.agent, **env.kwargs)
+        except LayoutError as exc:
+            raise ManifestError(f"{source}: scenarios[{i}].{exc}") from None
+        except ManifestError as exc:
+            raise ManifestError(f"{source}: {exc}") from None
+    if manifest.policy is not None:
+        read_policy(manifest, source)

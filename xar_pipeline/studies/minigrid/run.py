@@ -1,0 +1,222 @@
+"""The MiniGrid study (``env.id: minigrid``): the key/door study's stages on any registered
+MiniGrid env, seen through the agent's egocentric 7 x 7 view. Top to bottom:
+
+1. the env seeds trained on (0 .. ``train_seeds`` - 1, and the scenarios') and those held out;
+2. train PPO on the training seeds, recording every transition it experiences (skipped when
+   the run folder holds a finished training of the same settings), or load the manifest's
+   ``policy`` trained elsewhere;
+3. evaluate the policy on the held-out seeds (sampling, and greedily);
+4. for every scenario's layout, the learned world model (experience, topped up by
+   exploration) and the ideal one (breadth-first search through MiniGrid's own ``step``),
+   saved as GraphML and compared;
+5. for every scenario, plan from its start to the goal and find each step's action concept
+   (kernel SHAP over the view's 49 cells) and importance;
+6. for every scenario, the six conditions' explanations: scenes, sentences and panels;
+7. write ``results.json`` and ``report.html``.
+
+A scenario names a layout by env seed; the user model's families are the key/door room's
+(an estimate from queries needs them), so the conditions that compare with the user's map
+(``wmimp``, ``compwm``, ``incompwm``) say that the scenario has no user model.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PIL import Image
+
+from xar_pipeline._files import write_atomic
+from xar_pipeline.agents import evaluate_policy
+from xar_pipeline.agents.evaluate import plan
+from xar_pipeline.envs.egocentric import EgocentricView
+from xar_pipeline.envs.keydoor import goal_reward
+from xar_pipeline.envs.minigrid_world import (
+    MiniGridDynamics,
+    MiniGridLayout,
+    layout_signatures,
+)
+from xar_pipeline.errors import ManifestError
+from xar_pipeline.importance import RewardModel, explain_plan
+from xar_pipeline.present import ModelView, explain_scenario
+from xar_pipeline.present.report import write_report
+from xar_pipeline.run import RunResult
+from xar_pipeline.run.results import write_results
+from xar_pipeline.run.seeds import Seeds, derive
+from xar_pipeline.run.timer import Timings
+from xar_pipeline.run.training import policy_record, trained_agent
+from xar_pipeline.studies.keydoor.results import ConditionResult, ScenarioResult
+from xar_pipeline.studies.minigrid.manifest import MiniGridManifest
+from xar_pipeline.studies.minigrid.report import minigrid_sections
+from xar_pipeline.types import Scene
+from xar_pipeline.world_model import (
+    ExperienceRecorder,
+    build_world_model,
+    enumerate_world_model,
+    explore,
+    save_world_models,
+)
+
+#: the study's seeds, each derived from the manifest's root seed (run/seeds.py), in this order
+SEEDS = ("train", "check", "evaluate", "explore", "importance", "present")
+
+
+def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
+    """The MiniGrid study: every stage, into the run folder ``out``."""
+    seeds, timings = Seeds(manifest.seed, SEEDS), Timings()
+    # 1. Env seeds: trained on, and held out.
+    train_layouts, held_out = manifest.train_layouts(), manifest.held_out_layouts()
+    # 2. Training, the finished training already in the run folder, or the manifest's policy.
+    agent, experience, training_log = trained_agent(manifest, train_layouts, out, seeds, log)
+    timings["train"] = training_log["seconds"]
+    # 3. Evaluation on env seeds never trained on.
+    with timings.stage("evaluate"):
+        policy = evaluate(manifest, agent, train_layouts, held_out, seeds["evaluate"])
+    # 4. World models of each scenario's layout: learned and ideal, saved and compared.
+    with timings.stage("world_models"):
+        rooms = {s.id: scenario_room(manifest, s) for s in manifest.scenarios}
+        models = {sid: world_models(manifest, agent, experience, room, out, seeds["explore"])
+                  for sid, room in rooms.items()}
+    # 5. Importance: the scenes of the agent's plan from each scenario's start to the goal.
+    with timings.stage("importance"):
+        scenes = {sid: scenario_scenes(manifest, agent, room, models[sid]["ideal"],
+                                       seeds["importance"], log)
+                  for sid, room in rooms.items()} if manifest.importance else {}
+    start_images = {sid: render_start(room, out / "panels" / f"{sid}_start.png")
+                    for sid, room in rooms.items()}
+    # 6. The six conditions' explanations of each scenario, in words and panels.
+    with timings.stage("present"):
+        conditions = {s.id: explain(s, rooms[s.id], scenes[s.id], models[s.id], out,
+                                    derive(seeds["present"], i))
+                      for i, s in enumerate(manifest.scenarios) if scenes.get(s.id)}
+    scenarios = [ScenarioResult(s.id, manifest.layout(s), (), dict(s.locations),
+                                str(start_images[s.id].relative_to(out)), None,
+                                tuple(scenes[s.id]) if s.id in scenes else None,
+                                conditions.get(s.id))
+                 for s in manifest.scenarios]
+    # 7. results.json and report.html.
+    body = {"policy": {**policy, "train_seeds": len(train_layouts),
+                       "held_out_seeds": len(held_out), **policy_record(training_log)},
+            "world_models": {sid: m["entry"] for sid, m in models.items()},
+            "scenarios": [s.to_dict() for s in scenarios]}
+    results = write_results(out, manifest, timings, body)
+    write_report(out / "report.html", f"xar: {manifest.name}",
+                 minigrid_sections(manifest.env.name, body["policy"], timings, scenarios, out))
+    new = policy["new_layouts"]
+    summary = (f"success rate on {policy['n_layouts']} held-out env seeds: "
+               f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
+               f"greedy: {policy['greedy']['success_rate']:.1%}",
+               f"on the {new['n_layouts']} of them whose layout was never trained on: "
+               + (f"{new['success_rate']:.1%}, greedy {new['greedy']['success_rate']:.1%}"
+                  if new["n_layouts"] else "none"))
+    return RunResult(out, results, summary)
+
+
+# -- the steps, in the order the runner calls them ---------------------------------------------
+
+def evaluate(manifest: MiniGridManifest, agent, train_layouts: list[MiniGridLayout],
+             held_out: list[MiniGridLayout], seed: int) -> dict:
+    """The policy on env seeds never trained on, sampling (as the agent acts) and greedily;
+    and on those of them whose layout no training seed generates (``new_layouts``): a small
+    env has few layouts (DoorKey-5x5 48), so a held-out seed often repeats a trained one."""
+    record = success(manifest, agent, held_out, seed)
+    seen = set(layout_signatures(manifest.env.name, sorted({l.env_seed for l in train_layouts}),
+                                 manifest.env.kwargs).values())
+    held = layout_signatures(manifest.env.name, [l.env_seed for l in held_out],
+                             manifest.env.kwargs)
+    new = [layout for layout in held_out if held[layout.env_seed] not in seen]
+    record["new_layouts"] = success(manifest, agent, new, seed) if new else {"n_layouts": 0}
+    return record
+
+
+def success(manifest: MiniGridManifest, agent, layouts: list[MiniGridLayout], seed: int
+            ) -> dict:
+    """Success and mean return on ``layouts``, sampling (as the agent acts) and greedily."""
+    sampled, greedy = (
+        evaluate_policy(agent, lambda: manifest.make_env(layouts), layouts,
+                        manifest.training.eval_episodes, seed, deterministic=deterministic)
+        for deterministic in (False, True))
+    return {"success_rate": sampled.success_rate, "mean_return": sampled.mean_return,
+            "n_episodes": sampled.n_episodes, "n_layouts": sampled.n_layouts,
+            "greedy": {"success_rate": greedy.success_rate, "mean_return": greedy.mean_return}}
+
+
+def scenario_room(manifest: MiniGridManifest, scenario) -> MiniGridDynamics:
+    """The scenario's layout as MiniGrid's dynamics: its env, restored and stepped."""
+    return MiniGridDynamics(manifest.env.name, scenario.env_seed, agent=scenario.agent,
+                            **manifest.env.kwargs)
+
+
+def world_models(manifest: MiniGridManifest, agent, experience, room: MiniGridDynamics,
+                 out: Path, seed: int) -> dict:
+    """The layout's learned model (its training experience, topped up by exploration) and
+    ideal one (breadth-first search through MiniGrid's ``step``), saved and compared."""
+    layout = room_layout(room)
+    recorder = ExperienceRecorder(manifest.make_env([layout]), experience)
+    episodes = explore(recorder, agent, layout, manifest.world_model.min_transitions,
+                       manifest.world_model.max_exploration_episodes, seed)
+    learned = build_world_model(experience.get(layout.layout_id, {}),
+                                state_label=room.state_label)
+    try:
+        ideal = enumerate_world_model(room, max_states=manifest.world_model.max_states,
+                                      state_label=room.state_label)
+    except ValueError:
+        raise ManifestError(f"world_model.max_states: more than "
+                            f"{manifest.world_model.max_states:,} states are reachable in "
+                            f"{room.name} with env seed {room.seed}; raise it (a search takes "
+                            "about 1 s per 10,000 states) or use a smaller env") from None
+    entry = save_world_models(learned, ideal, out, layout.layout_id)
+    entry["learned"]["exploration_episodes"] = episodes
+    return {"learned": learned, "ideal": ideal, "entry": entry}
+
+
+def room_layout(room: MiniGridDynamics) -> MiniGridLayout:
+    start = room.start_states()[0]
+    return MiniGridLayout(room.seed, None if room.agent is None else tuple(start[:3]))
+
+
+def egocentric_view(room: MiniGridDynamics) -> EgocentricView:
+    """The room as the policy sees it: MiniGrid's own 7 x 7 image of each state."""
+    return EgocentricView(lambda state: room.observation(state)["image"])
+
+
+def scenario_scenes(manifest: MiniGridManifest, agent, room: MiniGridDynamics, ideal,
+                    seed: int, log) -> list[Scene]:
+    """Plan from the scenario's start and explain each step: importance exact on the ideal
+    world model (and by Monte Carlo rollouts in the env when asked), SHAP over the view."""
+    layout = room_layout(room)
+
+    def make_room_env():
+        return manifest.make_env([layout])
+
+    start = room.start_states()[0]
+    steps = plan(make_room_env, agent, start, seed)
+    if steps is None:
+        log(f"warning: the policy found no way to the goal from {list(start)} with env seed "
+            f"{room.seed}; no scenes (train longer)")
+        return []
+    horizon = make_room_env().max_steps
+    rewards = RewardModel(edge_reward=lambda data: float(data["reward"] > 0),
+                          time_weight=lambda t: goal_reward(t, horizon), horizon=horizon)
+    return explain_plan(steps, agent, egocentric_view(room), ideal, room.action_names, rewards,
+                        manifest.importance, seed, monte_carlo=(make_room_env, room))
+
+
+def explain(scenario, room: MiniGridDynamics, scenes: list[Scene], models: dict, out: Path,
+            seed: int) -> dict[str, ConditionResult]:
+    """Each condition's explanation of one scenario, in words and panels."""
+    view = egocentric_view(room)
+    learned, ideal = (ModelView(models[kind], view.features, view.feature_names)
+                      for kind in ("learned", "ideal"))
+    explanations = explain_scenario(scenes, room, learned, ideal, None, scenario.locations,
+                                    out / "panels" / scenario.id, seed)
+    return {name: ConditionResult(choice, explanation.text,
+                                  tuple(str(p.relative_to(out)) for p in explanation.panel_paths),
+                                  explanation.crossed)
+            for name, (explanation, choice) in explanations.items()}
+
+
+def render_start(room: MiniGridDynamics, path: Path) -> Path:
+    """A PNG of the scenario's first state, from MiniGrid's own renderer."""
+    room.observation(room.start_states()[0])  # restores it
+    frame = Image.fromarray(room.env.unwrapped.get_frame(highlight=False))
+    return write_atomic(path, lambda tmp: frame.save(tmp, format="PNG"))
