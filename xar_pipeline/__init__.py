@@ -1,7 +1,8 @@
 """xar: a learning robot that explains its own decisions.
 
 Stages, each a subpackage: ``world_model`` (learned and ideal state-transition graphs),
-``user_model``, ``importance``, ``present``. :func:`run_experiment` runs them from a manifest.
+``user_model``, ``importance``, ``present``. :func:`run_experiment` runs them from a manifest; :func:`explain` explains an SB3 agent on a
+MiniGrid env.
 """
 
 __version__ = "0.1.0"
@@ -17,8 +18,16 @@ def run_experiment(manifest, out_dir, log=print, force=False):
     return run(manifest, out_dir, log, force=force)
 
 
+def explain(model, env_id, out_dir, **options):
+    """Explain an SB3 agent acting in a MiniGrid env into the run folder ``out_dir``; see
+    :func:`xar_pipeline.studies.minigrid.explain.explain`."""
+    from xar_pipeline.studies.minigrid.explain import explain as run  # torch loads at the run
+
+    return run(model, env_id, out_dir, **options)
+
+
 __all__ = [
     "EvaluationResult", "LayoutError", "ManifestError", "Policy", "QueryError",
     "RunFolderError", "State", "Transition", "WorldModel", "XarError", "__version__",
-    "run_experiment",
+    "explain", "run_experiment",
 ]

@@ -150,3 +150,34 @@ def test_the_motion_read_off_the_views_is_never_wrong_in_a_room():
     assert all(got == true or (got == "turn" and true in ("left", "right"))
                for true, got in read.values())
     assert sum(got == true for true, got in read.values()) > 0.95 * len(read)
+
+
+def test_kernel_shap_over_the_cells_of_an_additive_policy_is_each_cells_own_term():
+    """A policy additive in two cells of the view (a key ahead, a key held) over real MiniGrid
+    views: kernel SHAP with the view's sampled coalitions (cells absent from a coalition
+    filled from background views) gives each of those cells its own term against the
+    background's mean, and every other cell 0 (Shapley values of an additive function)."""
+    from xar_pipeline.importance import shap_importance
+
+    world = MiniGridDynamics("MiniGrid-DoorKey-5x5-v0", seed=0)  # the key at (1, 2)
+    view = EgocentricView(lambda state: world.observation(state)["image"])
+    facing_key = (1, 3, 3, 0, 0, 2, 1, 2)
+    background_states = [(1, 3, 0, 0, 0, 2, 1, 2), (1, 3, 1, 0, 0, 2, 1, 2), facing_key,
+                         (1, 2, 0, 5, 4, 2, -1, -1)]  # the last holds the key
+    ahead, own = CELL_NAMES.index("view_3_5"), CELL_NAMES.index("view_3_6")
+    key = OBJECT_TO_IDX["key"]
+
+    def policy(features):
+        images = view.observations(features)
+        p = 0.2 + 0.3 * (images[:, 3, 5, 0] == key) + 0.1 * (images[:, 3, 6, 0] == key)
+        return np.stack([p, 1 - p], axis=1)
+
+    background = view.features(background_states)
+    explained = view.features([(1, 2, 3, 5, 4, 2, -1, -1)])  # holding it, facing north
+    values = shap_importance(policy, background, explained, [0], view.shap_samples, seed=0)[0]
+    is_key = background[:, [ahead, own]] == encode(
+        np.array([[[[key, COLOR_TO_IDX["yellow"], 0]] * 7] * 7]))[0, 0]
+    expected = np.zeros(len(CELL_NAMES))
+    expected[own] = 0.1 * (1 - is_key[:, 1].mean())
+    expected[ahead] = 0.3 * (0 - is_key[:, 0].mean())
+    assert np.allclose(values, expected, atol=1e-6)

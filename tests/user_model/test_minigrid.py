@@ -77,6 +77,7 @@ def test_moved_object_round_trips_and_reads():
 
 
 def test_a_candidates_dynamics_has_the_object_moved():
+    # built at all: MiniGridDynamics's determinism checks passed on the moved grid
     key = candidate_dynamics(NAME, {}, SEED, None, MovedObject("yellow_key", (1, 1)))
     assert key.start_states() == [(1, 3, 2, 0, 0, LOCKED, 1, 1)]
     door = candidate_dynamics(NAME, {}, SEED, None, MovedObject("yellow_door", (2, 3)))

@@ -21,6 +21,9 @@ class RunResult:
     out_dir: Path
     results: dict[str, Any]
     summary: tuple[str, ...] = ()  # a few lines for the terminal
+    #: the key/door and MiniGrid studies' typed results of each scenario
+    #: (:class:`~xar_pipeline.studies.keydoor.results.ScenarioResult`), as results.json has them
+    scenarios: tuple = ()
 
 
 def run_experiment(manifest: Any, out_dir: str | Path, log=print, force: bool = False

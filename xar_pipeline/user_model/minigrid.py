@@ -88,6 +88,18 @@ class MovedObject:
         return f"the {self.name.replace('_', ' ')} at ({self.cell[0]},{self.cell[1]})"
 
 
+@dataclass(frozen=True)
+class RoomAsIs:
+    """The candidate that is the agent's own room, every object where it is, where a result
+    needs a value for the candidate ``None`` (``results.json``, the report)."""
+
+    def to_dict(self) -> dict:
+        return {"name": None, "cell": None}
+
+    def describe(self) -> str:
+        return "every object where it is"
+
+
 # -- the candidates -----------------------------------------------------------------------------
 
 def candidate_rooms(name: str, kwargs: Mapping[str, Any] | None, env_seed: int,
@@ -104,7 +116,7 @@ def candidate_rooms(name: str, kwargs: Mapping[str, Any] | None, env_seed: int,
     try:
         env.reset(seed=env_seed)
         base = env.unwrapped
-        start = tuple(agent[:2]) if agent is not None else tuple(int(v) for v in base.agent_pos)
+        start = tuple(int(v) for v in (agent[:2] if agent is not None else base.agent_pos))
         free = [c for c in _cells(base.grid) if base.grid.get(*c) is None and c != start]
         options: list[MovedObject | None] = [None]
         for obj in tracked_objects(env):
@@ -564,7 +576,8 @@ def _checked(query: Query, room: MiniGridDynamics) -> Query:
     return query
 
 
-__all__ = ["MAX_CANDIDATES", "CandidateRoom", "MovedObject", "MovedObjectEnv", "StateMap",
+__all__ = ["MAX_CANDIDATES", "CandidateRoom", "MovedObject", "MovedObjectEnv", "RoomAsIs",
+           "StateMap",
            "build_candidates", "candidate_dynamics", "candidate_rooms", "door_cells",
            "estimate_minigrid_user_model", "minigrid_query_labels", "minigrid_state_label",
            "move_object", "optimal_minigrid_actions", "parse_minigrid_query", "state_map"]

@@ -75,9 +75,12 @@ def user_model_table(scenario: ScenarioResult) -> str:
     """The user's true map and each method's estimate, the one the study uses marked."""
     user = scenario.user_model
 
-    def room(layout: KeyDoorLayout | None) -> str:
-        return "none" if layout is None else (f"keys {[list(k) for k in layout.keys]}, "
-                                              f"door {list(layout.door)}")
+    def room(layout) -> str:
+        if layout is None:
+            return "none"
+        if isinstance(layout, KeyDoorLayout):
+            return f"keys {[list(k) for k in layout.keys]}, door {list(layout.door)}"
+        return layout.describe()  # a MiniGrid room with one object elsewhere
 
     estimates = [(label + (" (the one used)" if key == user.method else ""),
                   room(user.by_method[key].room), "yes" if user.by_method[key].correct else "no")

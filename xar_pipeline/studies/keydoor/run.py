@@ -128,7 +128,7 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
     summary = (f"success rate on {policy['n_layouts']} held-out layouts: "
                f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
                f"greedy: {policy['greedy']['success_rate']:.1%}",)
-    return RunResult(out, results, summary)
+    return RunResult(out, results, summary, tuple(scenarios))
 
 
 # -- the steps, in the order the runner calls them ---------------------------------------------

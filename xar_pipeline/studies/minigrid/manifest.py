@@ -11,8 +11,9 @@ from gymnasium import spaces
 from xar_pipeline.agents.policy_file import PolicyConfig, read_policy
 from xar_pipeline.agents.ppo_config import MAX_PARAMETERS, TrainingConfig
 from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
-from xar_pipeline.errors import LayoutError, ManifestError
+from xar_pipeline.errors import LayoutError, ManifestError, QueryError
 from xar_pipeline.importance import ImportanceConfig
+from xar_pipeline.user_model import UserModelConfig
 
 #: the largest integer keyword argument an env may be given: MiniGrid's sizes and counts are
 #: small, and a grid is allocated before anything could check it
@@ -40,6 +41,24 @@ class WorldModelConfig:
 
 
 @dataclass(frozen=True)
+class MovedObjectConfig:
+    """One object of the room at another cell: what the user believes (family "one object
+    elsewhere", user_model/minigrid.py)."""
+
+    object: str = field(metadata={"max_length": 100})  # as the room names it: yellow_key, goal
+    cell: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class UserQueriesConfig:
+    """The user's queries about the scenario, and the room they really hold (to score the
+    estimate by): one object elsewhere."""
+
+    true_room: MovedObjectConfig
+    queries: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class ScenarioConfig:
     id: str = field(metadata=FILE_NAME)
     #: the layout: MiniGrid's generation with this env seed
@@ -48,6 +67,7 @@ class ScenarioConfig:
     agent: tuple[int, int, int] | None = None
     #: names for cells the explanations mention: {A: [1, 2]} -> "location A"
     locations: dict[str, tuple[int, int]] = field(default_factory=dict)
+    user_model: UserQueriesConfig | None = None
 
 
 @dataclass(frozen=True)
@@ -57,6 +77,7 @@ class MiniGridManifest(ManifestBase):
     policy: PolicyConfig | None = None   # an agent trained elsewhere, instead of training
     world_model: WorldModelConfig = WorldModelConfig()
     importance: ImportanceConfig | None = ImportanceConfig()
+    user_model: UserModelConfig = UserModelConfig()
     scenarios: tuple[ScenarioConfig, ...] = ()
 
     def layout(self, scenario: ScenarioConfig):
@@ -109,6 +130,9 @@ def check(manifest: MiniGridManifest, source: str) -> None:
     from xar_pipeline.envs.minigrid_world import MiniGridDynamics
 
     env = manifest.env
+    if env.name.startswith("xar/"):
+        raise ManifestError(f"{source}: env.name: got {env.name!r}, one of xar's own envs; "
+                            "allowed: a MiniGrid env id (the key/door room is env.id: keydoor)")
     for key, value in env.kwargs.items():
         if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_KWARG:
             raise ManifestError(f"{source}: env.kwargs.{key}: got {value}; allowed: at most "
@@ -131,10 +155,35 @@ def check(manifest: MiniGridManifest, source: str) -> None:
                             f"{MAX_PARAMETERS:,} (narrower or fewer layers)")
     for i, scenario in enumerate(manifest.scenarios):
         try:
-            MiniGridDynamics(env.name, scenario.env_seed, agent=scenario.agent, **env.kwargs)
+            room = MiniGridDynamics(env.name, scenario.env_seed, agent=scenario.agent,
+                                    **env.kwargs)
         except LayoutError as exc:
             raise ManifestError(f"{source}: scenarios[{i}].{exc}") from None
         except ManifestError as exc:
             raise ManifestError(f"{source}: {exc}") from None
+        if scenario.user_model is not None:
+            _check_user_queries(manifest, scenario, room, f"{source}: scenarios[{i}].user_model")
     if manifest.policy is not None:
         read_policy(manifest, source)
+
+
+def _check_user_queries(manifest: MiniGridManifest, scenario: ScenarioConfig, room,
+                        where: str) -> None:
+    """The true room must be one of the family's candidates; every query must parse."""
+    from xar_pipeline.user_model.minigrid import candidate_rooms, parse_minigrid_query
+
+    true = scenario.user_model.true_room
+    candidates = candidate_rooms(manifest.env.name, manifest.env.kwargs, scenario.env_seed,
+                                 room.start_states()[0][:3])
+    moved = {(c.name, c.cell) for c in candidates if c is not None}
+    if (true.object, true.cell) not in moved:
+        names = sorted({name for name, _ in moved})
+        raise ManifestError(f"{where}.true_room: {true.object} at {list(true.cell)} is not a "
+                            "room with one object elsewhere: allowed: one of "
+                            f"{', '.join(names) or 'no object'} at another free cell (a door "
+                            "at another cell of its wall)")
+    for j, text in enumerate(scenario.user_model.queries):
+        try:
+            parse_minigrid_query(text, room)
+        except QueryError as exc:
+            raise ManifestError(f"{where}.queries[{j}]: {exc}") from None

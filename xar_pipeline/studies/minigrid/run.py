@@ -5,22 +5,22 @@ MiniGrid env, seen through the agent's egocentric 7 x 7 view. Top to bottom:
 2. train PPO on the training seeds, recording every transition it experiences (skipped when
    the run folder holds a finished training of the same settings), or load the manifest's
    ``policy`` trained elsewhere;
-3. evaluate the policy on the held-out seeds (sampling, and greedily);
+3. evaluate the policy on the held-out seeds (sampling, and greedily), and on those of them
+   whose layout no training seed generates;
 4. for every scenario's layout, the learned world model (experience, topped up by
    exploration) and the ideal one (breadth-first search through MiniGrid's own ``step``),
    saved as GraphML and compared;
-5. for every scenario, plan from its start to the goal and find each step's action concept
+5. for every scenario with user queries, which room with one object elsewhere the user holds
+   (Graph2Vec + CAV, the posterior, AND-search);
+6. for every scenario, plan from its start to the goal and find each step's action concept
    (kernel SHAP over the view's 49 cells) and importance;
-6. for every scenario, the six conditions' explanations: scenes, sentences and panels;
-7. write ``results.json`` and ``report.html``.
-
-A scenario names a layout by env seed; the user model's families are the key/door room's
-(an estimate from queries needs them), so the conditions that compare with the user's map
-(``wmimp``, ``compwm``, ``incompwm``) say that the scenario has no user model.
+7. for every scenario, the six conditions' explanations: scenes, sentences and panels;
+8. write ``results.json`` and ``report.html``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 from PIL import Image
@@ -44,10 +44,23 @@ from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds, derive
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.run.training import policy_record, trained_agent
-from xar_pipeline.studies.keydoor.results import ConditionResult, ScenarioResult
+from xar_pipeline.studies.keydoor.results import (
+    ConditionResult,
+    MapEstimate,
+    ScenarioResult,
+    UserModelResult,
+)
 from xar_pipeline.studies.minigrid.manifest import MiniGridManifest
 from xar_pipeline.studies.minigrid.report import minigrid_sections
 from xar_pipeline.types import Scene
+from xar_pipeline.user_model.minigrid import (
+    CandidateRoom,
+    MovedObject,
+    RoomAsIs,
+    build_candidates,
+    estimate_minigrid_user_model,
+    parse_minigrid_query,
+)
 from xar_pipeline.world_model import (
     ExperienceRecorder,
     build_world_model,
@@ -56,8 +69,10 @@ from xar_pipeline.world_model import (
     save_world_models,
 )
 
+#: the user model's one family here (the key/door room's are user_model/candidates.py's)
+FAMILY = "one_object_elsewhere"
 #: the study's seeds, each derived from the manifest's root seed (run/seeds.py), in this order
-SEEDS = ("train", "check", "evaluate", "explore", "importance", "present")
+SEEDS = ("train", "check", "evaluate", "explore", "importance", "present", "user_model")
 
 
 def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
@@ -76,24 +91,32 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
         rooms = {s.id: scenario_room(manifest, s) for s in manifest.scenarios}
         models = {sid: world_models(manifest, agent, experience, room, out, seeds["explore"])
                   for sid, room in rooms.items()}
-    # 5. Importance: the scenes of the agent's plan from each scenario's start to the goal.
+    # 5. The user's world model, for scenarios with queries: which room with one object
+    #    elsewhere they hold.
+    with timings.stage("user_model"):
+        users = {s.id: user_model(manifest, s, rooms[s.id], models[s.id]["learned"],
+                                  seeds["user_model"])
+                 for s in manifest.scenarios if s.user_model is not None}
+    # 6. Importance: the scenes of the agent's plan from each scenario's start to the goal.
     with timings.stage("importance"):
         scenes = {sid: scenario_scenes(manifest, agent, room, models[sid]["ideal"],
                                        seeds["importance"], log)
                   for sid, room in rooms.items()} if manifest.importance else {}
     start_images = {sid: render_start(room, out / "panels" / f"{sid}_start.png")
                     for sid, room in rooms.items()}
-    # 6. The six conditions' explanations of each scenario, in words and panels.
+    # 7. The six conditions' explanations of each scenario, in words and panels.
     with timings.stage("present"):
-        conditions = {s.id: explain(s, rooms[s.id], scenes[s.id], models[s.id], out,
-                                    derive(seeds["present"], i))
+        conditions = {s.id: explain(s, rooms[s.id], scenes[s.id], models[s.id], users.get(s.id),
+                                    out, derive(seeds["present"], i))
                       for i, s in enumerate(manifest.scenarios) if scenes.get(s.id)}
-    scenarios = [ScenarioResult(s.id, manifest.layout(s), (), dict(s.locations),
-                                str(start_images[s.id].relative_to(out)), None,
+    scenarios = [ScenarioResult(s.id, manifest.layout(s),
+                                s.user_model.queries if s.user_model else (), dict(s.locations),
+                                str(start_images[s.id].relative_to(out)),
+                                users[s.id].result if s.id in users else None,
                                 tuple(scenes[s.id]) if s.id in scenes else None,
                                 conditions.get(s.id))
                  for s in manifest.scenarios]
-    # 7. results.json and report.html.
+    # 8. results.json and report.html.
     body = {"policy": {**policy, "train_seeds": len(train_layouts),
                        "held_out_seeds": len(held_out), **policy_record(training_log)},
             "world_models": {sid: m["entry"] for sid, m in models.items()},
@@ -108,7 +131,7 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
                f"on the {new['n_layouts']} of them whose layout was never trained on: "
                + (f"{new['success_rate']:.1%}, greedy {new['greedy']['success_rate']:.1%}"
                   if new["n_layouts"] else "none"))
-    return RunResult(out, results, summary)
+    return RunResult(out, results, summary, tuple(scenarios))
 
 
 # -- the steps, in the order the runner calls them ---------------------------------------------
@@ -169,6 +192,38 @@ def world_models(manifest: MiniGridManifest, agent, experience, room: MiniGridDy
     return {"learned": learned, "ideal": ideal, "entry": entry}
 
 
+@dataclass(frozen=True)
+class UserModel:
+    """Stage 2 for one scenario: the typed result, and the room the estimate picked."""
+
+    result: UserModelResult
+    room: CandidateRoom
+
+
+def user_model(manifest: MiniGridManifest, scenario, room: MiniGridDynamics, learned,
+               seed: int) -> UserModel:
+    """Which room with one object elsewhere the user holds (the manifest's method), and each
+    method's guess beside it: CAV, posterior and AND-search."""
+    spec, env = scenario.user_model, manifest.env
+    queries = [parse_minigrid_query(text, room) for text in spec.queries]
+    candidates = build_candidates(room, env.name, env.kwargs)
+    estimate = estimate_minigrid_user_model(room, env.name, env.kwargs, queries,
+                                            manifest.user_model, seed, learned,
+                                            candidates=candidates)
+    true = MovedObject(spec.true_room.object, spec.true_room.cell)
+
+    def guess(index: int | None) -> MapEstimate:
+        if index is None:
+            return MapEstimate(None, False)
+        found = estimate.candidates[index]
+        return MapEstimate(found or RoomAsIs(), found == true)
+
+    result = UserModelResult(true, estimate.method, FAMILY, len(candidates), tuple(queries),
+                             {"cav": guess(estimate.cav), "posterior": guess(estimate.posterior),
+                              "and_search": guess(estimate.and_search)})
+    return UserModel(result, candidates[estimate.estimated])
+
+
 def room_layout(room: MiniGridDynamics) -> MiniGridLayout:
     start = room.start_states()[0]
     return MiniGridLayout(room.seed, None if room.agent is None else tuple(start[:3]))
@@ -201,13 +256,18 @@ def scenario_scenes(manifest: MiniGridManifest, agent, room: MiniGridDynamics, i
                         manifest.importance, seed, monte_carlo=(make_room_env, room))
 
 
-def explain(scenario, room: MiniGridDynamics, scenes: list[Scene], models: dict, out: Path,
-            seed: int) -> dict[str, ConditionResult]:
-    """Each condition's explanation of one scenario, in words and panels."""
+def explain(scenario, room: MiniGridDynamics, scenes: list[Scene], models: dict,
+            user: UserModel | None, out: Path, seed: int) -> dict[str, ConditionResult]:
+    """Each condition's explanation of one scenario, in words and panels; the user's map is
+    the room the estimate picked, seen as the agent would see it."""
     view = egocentric_view(room)
     learned, ideal = (ModelView(models[kind], view.features, view.feature_names)
                       for kind in ("learned", "ideal"))
-    explanations = explain_scenario(scenes, room, learned, ideal, None, scenario.locations,
+    user_view = None
+    if user is not None:
+        seen = egocentric_view(user.room.dynamics)
+        user_view = ModelView(user.room.world_model, seen.features, seen.feature_names)
+    explanations = explain_scenario(scenes, room, learned, ideal, user_view, scenario.locations,
                                     out / "panels" / scenario.id, seed)
     return {name: ConditionResult(choice, explanation.text,
                                   tuple(str(p.relative_to(out)) for p in explanation.panel_paths),
