@@ -10,6 +10,8 @@ env:
 training:
   total_timesteps: 400000
   stop_at_success: 0.98
+  n_envs: 16                # twice the default: the reward is sparse, and 16 episodes per update
+                            # found it early for 8 of 8 training seeds (200-207), 8 envs for 8 of 9
 scenarios:
   - id: seed-0              # the user believes the key lies one cell further north
     env_seed: 0

@@ -29,7 +29,11 @@ SMALL = {"name": "mg-small", "seed": 0,
          "training": {"eval_episodes": 10},
          "world_model": {"min_transitions": 100, "max_exploration_episodes": 5},
          "importance": {"background": 4, "monte_carlo_rollouts": 0},
-         "scenarios": [{"id": "s1", "env_seed": 3, "locations": {"A": [3, 3]}}]}
+         "scenarios": [{"id": "s1", "env_seed": 3, "locations": {"A": [3, 3]},
+                        # the user believes the goal is in the top-left corner
+                        "user_model": {"true_room": {"object": "goal", "cell": [1, 1]},
+                                       "queries": ["why not forward at (2,1) facing west?",
+                                                   "why not forward at (1,2) facing north?"]}}]}
 
 
 @pytest.fixture(scope="module")
@@ -90,6 +94,18 @@ def test_scenes_conditions_panels_and_report(explained):
     assert "reach the goal at location A" in scenario["conditions"]["all"]["text"]
     report = (explained / "report.html").read_text()
     assert ENV in report and "Scenario s1" in report
+
+
+def test_the_users_map_is_estimated_and_the_conditions_compare_with_it(explained):
+    results = json.loads((explained / "results.json").read_text())
+    user = results["scenarios"][0]["user_model"]
+    # the room, then the goal on each of the 7 other free cells (not the agent's)
+    assert user["family"] == "one_object_elsewhere" and user["n_candidates"] == 8
+    assert user["true"] == {"name": "goal", "cell": [1, 1]}
+    # only with the goal at (1, 1) are both queries' steps optimal: the posterior finds it
+    assert user["posterior"] == {"estimated": {"name": "goal", "cell": [1, 1]}, "correct": True}
+    conditions = results["scenarios"][0]["conditions"]
+    assert conditions["compwm"]["reason"] != "the scenario has no user model (no queries)"
 
 
 def test_explain_gives_the_typed_results_the_cli_writes(explained, elsewhere, tmp_path):

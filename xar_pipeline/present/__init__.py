@@ -25,7 +25,8 @@ from xar_pipeline.types import ActionConcept, Explanation, Scene
 
 def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: ModelView,
                      user: ModelView | None, locations: Mapping[str, tuple[int, int]],
-                     folder: Path, seed: int) -> dict[str, tuple[Explanation, Choice]]:
+                     folder: Path, seed: int, moved: frozenset[ObjectAt] | None = None
+                     ) -> dict[str, tuple[Explanation, Choice]]:
     """Every condition's explanation of one scenario: its scenes, its sentence, its panels
     (``folder/<condition>_<n>.png``), and the choice behind it.
 
@@ -33,7 +34,10 @@ def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: M
     the robot's own recognition of the room. Where a condition's scene differs for the user,
     its first panel crosses, and its sentence names, the objects the user's map implies that
     the condition's model of the room does not (and says where the model has one the user
-    does not expect).
+    does not expect). ``moved``: where the user's map and the room are known to differ (the
+    object the user believes elsewhere, at both cells), the only differences named (None:
+    any). In a MiniGrid room an object can be dropped anywhere, so a model's realizations of
+    "pick up the key" cover cells no map places a key on at the start.
     """
     from xar_pipeline.present.panels import render_strip  # MiniGrid rendering, only when drawing
     from xar_pipeline.present.verbal import explain_choice
@@ -47,6 +51,9 @@ def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: M
         denied, revealed = (object_differences(shown[0].concept, choice,
                                                models[choice.model], user)
                             if choice.missing or choice.unexpected else ((), ()))
+        if moved is not None:
+            denied, revealed = ([o for o in objects if o in moved]
+                                for objects in (denied, revealed))
         crossed = tuple(cell for _, cell in denied)
         panels = render_strip(room, shown, possible, crossed, folder, condition)
         text = explain_choice(choice, scenes, room, locations, denied, revealed)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
+from xar_pipeline.envs.egocentric import label
 from xar_pipeline.envs.keydoor import (
     DIRECTION_NAMES,
     Cell,
@@ -180,14 +181,16 @@ def object_phrase(scene: Scene, room, locations: Mapping[str, Cell], take: str =
     for "move toward the yellow key"; a step that acts on a thing its concept does not name
     says the thing in the cell ahead ("pick up the red ball at (3,1)")."""
     t, concept = scene.transition, scene.concept
-    placed = [o for o in concept.objects or () if o.offset is not None]
-    where = "" if not placed else (
-        f" at {place(cell_at_offset(t.state, *placed[0].offset), locations)}")
     name = concept.name
-    if name.startswith(("move toward the ", "turn toward the ")) and placed:
+    # the object the name is about ("step past the lava": the lava, not the goal beside it),
+    # where the view placed it
+    named = next((o for o in concept.objects or () if o.offset is not None
+                  and name.endswith(" the " + label((o.kind, o.colour)))), None)
+    where = "" if named is None else (
+        f" at {place(cell_at_offset(t.state, *named.offset), locations)}")
+    if name.startswith(("move toward the ", "turn toward the ")) and named is not None:
         thing = name.split(" the ", 1)[1]
-        kind = placed[0].kind
-        return INTENTIONS.get(kind, "move toward the {}").format(thing) + where
+        return INTENTIONS.get(named.kind, "move toward the {}").format(thing) + where
     if t.action in ACTED_ON and t.next_state != t.state and not name.startswith(
             ("pick up", "open", "unlock", "drop", "close")):
         thing = thing_ahead(room, t.state)

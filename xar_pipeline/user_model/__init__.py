@@ -84,17 +84,30 @@ def estimate_from_queries(
     """
     candidates = candidate_layouts(room, family)
     graphs = candidate_graphs(candidates)
-    if config.own_model == "learned":
-        graphs.append(labelled_graph(own_world_model, keydoor_state_label(room)))
-    embedder = WorldModelEmbedder(config.dimensions, config.wl_iterations, config.epochs, seed)
-    embedding = embedder.fit(graphs).get_embedding()
-    candidate_embeddings = embedding[:len(candidates)]
-    own = embedding[-1] if config.own_model == "learned" else embedding[0]
+    own = (labelled_graph(own_world_model, keydoor_state_label(room))
+           if config.own_model == "learned" else None)
     labels = [query_labels(candidates, q) for q in queries]
-    cavs = [concept_activation_vector(candidate_embeddings, l, seed) for l in labels]
     # the likelihoods are judged against the agent's room, which the user asks about
     surprising = [q.action not in optimal_first_actions(room, q.state) for q in queries]
     sizes = np.array([len(discriminating_queries(c, room)) for c in candidates])
+    return estimate_among(candidates, graphs, own, labels, surprising, sizes, config, seed)
+
+
+def estimate_among(candidates: Sequence, graphs: Sequence, own_graph, labels: Sequence,
+                   surprising: Sequence[bool], sizes: np.ndarray, config: UserModelConfig,
+                   seed: int) -> UserModelEstimate:
+    """Every method's estimate among ``candidates`` (the agent's own room first), whatever
+    the world they are rooms of: Graph2Vec over their labelled ideal models (``graphs``) and
+    the agent's own model (``own_graph``, embedded with them; None: the first candidate's),
+    a CAV per query from its ``labels`` (which candidates make its action optimal), the
+    posterior (``surprising``: the query's action is not optimal in the agent's room;
+    ``sizes``: each candidate's number of discriminating queries), and AND-search."""
+    graphs = list(graphs) + ([own_graph] if own_graph is not None else [])
+    embedder = WorldModelEmbedder(config.dimensions, config.wl_iterations, config.epochs, seed)
+    embedding = embedder.fit(graphs).get_embedding()
+    candidate_embeddings = embedding[:len(candidates)]
+    own = embedding[-1] if own_graph is not None else embedding[0]
+    cavs = [concept_activation_vector(candidate_embeddings, l, seed) for l in labels]
     estimates = {"cav": estimate_user_model(own, candidate_embeddings, cavs),
                  "posterior": posterior_estimate(own, candidate_embeddings, cavs, labels,
                                                  surprising, sizes)}
@@ -106,4 +119,4 @@ def estimate_from_queries(
 
 __all__ = ["FAMILIES", "Query", "UserModelConfig", "UserModelEstimate", "and_search",
            "candidate_graphs", "candidate_layouts", "check_query", "discriminating_queries",
-           "estimate_from_queries", "parse_query", "posterior_estimate"]
+           "estimate_among", "estimate_from_queries", "parse_query", "posterior_estimate"]

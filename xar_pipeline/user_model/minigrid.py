@@ -41,16 +41,9 @@ from xar_pipeline.envs.minigrid_world import (
 )
 from xar_pipeline.errors import LayoutError, QueryError, shown
 from xar_pipeline.types import State, WorldModel
-from xar_pipeline.user_model import UserModelConfig, UserModelEstimate
-from xar_pipeline.user_model.baselines import and_search
-from xar_pipeline.user_model.cav import (
-    MAX_COORDINATE_DIGITS,
-    MAX_QUERY_LENGTH,
-    Query,
-    concept_activation_vector,
-)
-from xar_pipeline.user_model.embed import WorldModelEmbedder, labelled_graph
-from xar_pipeline.user_model.estimate import estimate_user_model, posterior_estimate
+from xar_pipeline.user_model import UserModelConfig, UserModelEstimate, estimate_among
+from xar_pipeline.user_model.cav import MAX_COORDINATE_DIGITS, MAX_QUERY_LENGTH, Query
+from xar_pipeline.user_model.embed import labelled_graph
 from xar_pipeline.world_model import enumerate_world_model
 
 #: At most this many candidates, the agent's own room included, taken in
@@ -125,7 +118,7 @@ def candidate_rooms(name: str, kwargs: Mapping[str, Any] | None, env_seed: int,
         for obj in tracked_objects(env):
             if obj.type != "door" and obj.container is None:
                 options += [MovedObject(obj.name, c) for c in free]
-        for goal, _ in _goals(base.grid):
+        for goal, _ in named_goals(base.grid):
             options += [MovedObject(goal, c) for c in free]
     finally:
         env.close()
@@ -136,7 +129,7 @@ def _cells(grid) -> list[Cell]:
     return [(x, y) for y in range(grid.height) for x in range(grid.width)]
 
 
-def _goals(grid) -> list[tuple[str, Cell]]:
+def named_goals(grid) -> list[tuple[str, Cell]]:
     """Each goal's name (``goal``; ``goal_1``, ``goal_2`` ... when several) and cell."""
     cells = [c for c in _cells(grid) if (o := grid.get(*c)) is not None and o.type == "goal"]
     if len(cells) == 1:
@@ -202,7 +195,7 @@ def move_object(env: gym.Env, moved: MovedObject) -> None:
     # names as tracked_objects gives them, found on a copy: asking the env itself would fix
     # its inventory (state order, cells) before the move
     where = {o.name: o.cell for o in tracked_objects(copy.deepcopy(env)) if o.container is None}
-    where.update(_goals(grid))
+    where.update(named_goals(grid))
     if moved.name not in where:
         raise LayoutError(f"moved object {moved.name!r} is not in this room; allowed: "
                           f"{', '.join(sorted(where))}")
@@ -549,24 +542,14 @@ def estimate_minigrid_user_model(
         raise ValueError("config.own_model is 'learned': pass the agent's own_world_model")
     built = list(candidates) if candidates is not None else build_candidates(room, name, kwargs)
     graphs = [labelled_graph(c.world_model, minigrid_state_label(c.dynamics)) for c in built]
-    if config.own_model == "learned":
-        graphs.append(labelled_graph(own_world_model, minigrid_state_label(room)))
-    embedder = WorldModelEmbedder(config.dimensions, config.wl_iterations, config.epochs, seed)
-    embedding = embedder.fit(graphs).get_embedding()
-    candidate_embeddings = embedding[:len(built)]
-    own = embedding[-1] if config.own_model == "learned" else embedding[0]
+    own = (labelled_graph(own_world_model, minigrid_state_label(room))
+           if config.own_model == "learned" else None)
     labels = [minigrid_query_labels(built, _checked(q, room)) for q in queries]
-    cavs = [concept_activation_vector(candidate_embeddings, l, seed) for l in labels]
     # the likelihoods are judged against the agent's room, which the user asks about
     surprising = [q.action not in built[0].optimal_first_actions(q.state) for q in queries]
     sizes = np.array([c.discriminating_count(built[0]) for c in built])
-    estimates = {"cav": estimate_user_model(own, candidate_embeddings, cavs),
-                 "posterior": posterior_estimate(own, candidate_embeddings, cavs, labels,
-                                                 surprising, sizes)}
-    return UserModelEstimate(
-        candidates=tuple(c.moved for c in built), estimated=estimates[config.method],
-        method=config.method, cav=estimates["cav"], posterior=estimates["posterior"],
-        and_search=and_search(labels, np.random.default_rng(seed)) if labels else None)
+    return estimate_among([c.moved for c in built], graphs, own, labels, surprising, sizes,
+                          config, seed)
 
 
 def _checked(query: Query, room: MiniGridDynamics) -> Query:
@@ -580,4 +563,5 @@ __all__ = ["MAX_CANDIDATES", "CandidateRoom", "MovedObject", "MovedObjectEnv", "
            "StateMap",
            "build_candidates", "candidate_dynamics", "candidate_rooms", "door_cells",
            "estimate_minigrid_user_model", "minigrid_query_labels", "minigrid_state_label",
-           "move_object", "optimal_minigrid_actions", "parse_minigrid_query", "state_map"]
+           "move_object", "named_goals", "optimal_minigrid_actions", "parse_minigrid_query",
+           "state_map"]

@@ -34,6 +34,7 @@ from xar_pipeline.envs.minigrid_world import (
     MiniGridDynamics,
     MiniGridLayout,
     layout_signatures,
+    tracked_objects,
 )
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.importance import RewardModel, explain_plan
@@ -59,6 +60,7 @@ from xar_pipeline.user_model.minigrid import (
     RoomAsIs,
     build_candidates,
     estimate_minigrid_user_model,
+    named_goals,
     parse_minigrid_query,
 )
 from xar_pipeline.world_model import (
@@ -263,16 +265,28 @@ def explain(scenario, room: MiniGridDynamics, scenes: list[Scene], models: dict,
     view = egocentric_view(room)
     learned, ideal = (ModelView(models[kind], view.features, view.feature_names)
                       for kind in ("learned", "ideal"))
-    user_view = None
+    user_view, moved = None, None
     if user is not None:
         seen = egocentric_view(user.room.dynamics)
         user_view = ModelView(user.room.world_model, seen.features, seen.feature_names)
+        moved = frozenset(moved_cells(room, user.room.moved))
     explanations = explain_scenario(scenes, room, learned, ideal, user_view, scenario.locations,
-                                    out / "panels" / scenario.id, seed)
+                                    out / "panels" / scenario.id, seed, moved)
     return {name: ConditionResult(choice, explanation.text,
                                   tuple(str(p.relative_to(out)) for p in explanation.panel_paths),
                                   explanation.crossed)
             for name, (explanation, choice) in explanations.items()}
+
+
+def moved_cells(room: MiniGridDynamics, moved: MovedObject | None) -> list[tuple[str, tuple]]:
+    """Where the user's map and the room differ: the moved object's kind at the cell the
+    user believes and at the cell it is at; nothing for the room as it is."""
+    if moved is None:
+        return []
+    at_reset = {o.name: (o.type, o.cell) for o in tracked_objects(room.env)}
+    at_reset |= {name: ("goal", cell) for name, cell in named_goals(room.env.unwrapped.grid)}
+    kind, cell = at_reset[moved.name]
+    return [(kind, tuple(moved.cell)), (kind, tuple(cell))]
 
 
 def render_start(room: MiniGridDynamics, path: Path) -> Path:
