@@ -13,10 +13,11 @@ from tests.tiny_manifest import TINY
 
 @pytest.fixture(scope="module")
 def egocentric_run(tmp_path_factory):
-    # 8,192 steps instead of 2,048: a plan of about 30 steps instead of 60 (SHAP on 49 cells
-    # is most of the run)
+    # 24,576 steps instead of 2,048: a policy that reaches the goal (sampled success 1.0 on
+    # the tiny run; 8,192 steps gave 0.1 and at times no plan at all), so a short plan (SHAP
+    # on 49 cells is most of the run)
     data = {**TINY, "env": {**TINY["env"], "observation": "egocentric"},
-            "training": {**TINY["training"], "total_timesteps": 8192}}
+            "training": {**TINY["training"], "total_timesteps": 24576}}
     manifest = parse_manifest(data, "tiny-egocentric")
     out = tmp_path_factory.mktemp("egocentric") / "out"
     run_experiment(manifest, out, log=lambda *_: None)
