@@ -66,6 +66,7 @@ def test_an_agent_trained_elsewhere_is_explained_without_training(explained, els
     assert results["timings"]["train"] < 30  # loaded, not trained
     assert 0 <= results["policy"]["success_rate"] <= 1
     assert results["policy"]["n_layouts"] == 10
+    assert results["policy"]["new_layouts"] is None  # which layouts it saw is not known
 
 
 def test_world_models_are_graphml_of_minigrid_states(explained):
@@ -106,6 +107,11 @@ def test_the_users_map_is_estimated_and_the_conditions_compare_with_it(explained
     assert user["posterior"] == {"estimated": {"name": "goal", "cell": [1, 1]}, "correct": True}
     conditions = results["scenarios"][0]["conditions"]
     assert conditions["compwm"]["reason"] != "the scenario has no user model (no queries)"
+    # wmimp's scene is the step onto the goal, which the user believes elsewhere: said and
+    # crossed where the user believes it, the one difference between the two maps
+    assert conditions["wmimp"]["text"] == ("I am going to reach the goal at location A "
+                                           "because there is no goal at (1,1) now.")
+    assert conditions["wmimp"]["crossed"] == [[1, 1]]
 
 
 def test_explain_gives_the_typed_results_the_cli_writes(explained, elsewhere, tmp_path):
@@ -130,6 +136,10 @@ def test_a_tiny_training_of_its_own_is_reused_by_a_rerun(tmp_path):
     assert first.returncode == 0, first.stderr
     marker = json.loads((tmp_path / "run" / TRAINING_MARKER).read_text())
     assert marker["timesteps"] >= 512
+    new = json.loads((tmp_path / "run" / "results.json").read_text())["policy"]["new_layouts"]
+    # Empty-Random-5x5 has 8 start cells x 4 directions; seeds 0-49 make 24 of them, and 4
+    # of the 10 held-out seeds another
+    assert new["n_layouts"] > 0 and 0 <= new["success_rate"] <= 1
     again = xar("run", manifest, "--out", tmp_path / "run")
     assert again.returncode == 0 and "reusing the finished training" in again.stderr
 

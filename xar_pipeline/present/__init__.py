@@ -25,7 +25,7 @@ from xar_pipeline.types import ActionConcept, Explanation, Scene
 
 def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: ModelView,
                      user: ModelView | None, locations: Mapping[str, tuple[int, int]],
-                     folder: Path, seed: int, moved: frozenset[ObjectAt] | None = None
+                     folder: Path, seed: int, moved: Sequence[ObjectAt] | None = None
                      ) -> dict[str, tuple[Explanation, Choice]]:
     """Every condition's explanation of one scenario: its scenes, its sentence, its panels
     (``folder/<condition>_<n>.png``), and the choice behind it.
@@ -34,12 +34,17 @@ def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: M
     the robot's own recognition of the room. Where a condition's scene differs for the user,
     its first panel crosses, and its sentence names, the objects the user's map implies that
     the condition's model of the room does not (and says where the model has one the user
-    does not expect). ``moved``: where the user's map and the room are known to differ (the
-    object the user believes elsewhere, at both cells), the only differences named (None:
-    any). In a MiniGrid room an object can be dropped anywhere, so a model's realizations of
-    "pick up the key" cover cells no map places a key on at the start.
+    does not expect). ``moved``: where the user's map and the room are known to differ,
+    ``(believed, actual)``, the object the user believes elsewhere at each of its cells (or
+    ``()``: the user holds the room as it is); a scene about that kind of object that differs
+    names them. None: found from the realizations, as for the key/door room, whose objects
+    never move. In a MiniGrid room a key can be dropped anywhere, so every model's
+    realizations of "pick up the key" cover cells no map starts a key on.
     """
-    from xar_pipeline.present.panels import render_strip  # MiniGrid rendering, only when drawing
+    from xar_pipeline.present.panels import (  # MiniGrid rendering, only when drawing
+        render_strip,
+        shown_objects,
+    )
     from xar_pipeline.present.verbal import explain_choice
 
     by_step = {s.step: s for s in scenes}
@@ -48,12 +53,15 @@ def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: M
     for condition, choice in choose_scenes(scenes, learned, ideal, user, seed).items():
         shown = [by_step[step] for step in choice.steps]
         possible = [scene_marks(s, learned)[1] for s in shown]
-        denied, revealed = (object_differences(shown[0].concept, choice,
-                                               models[choice.model], user)
-                            if choice.missing or choice.unexpected else ((), ()))
-        if moved is not None:
-            denied, revealed = ([o for o in objects if o in moved]
-                                for objects in (denied, revealed))
+        differs = bool(choice.missing or choice.unexpected)
+        if moved is None:
+            denied, revealed = (object_differences(shown[0].concept, choice,
+                                                   models[choice.model], user)
+                                if differs else ((), ()))
+        else:
+            about = {kind for kind, _ in shown_objects(shown[0])} if shown else set()
+            known = differs and moved and moved[0][0] in about
+            denied, revealed = ([moved[0]], [moved[1]]) if known else ((), ())
         crossed = tuple(cell for _, cell in denied)
         panels = render_strip(room, shown, possible, crossed, folder, condition)
         text = explain_choice(choice, scenes, room, locations, denied, revealed)

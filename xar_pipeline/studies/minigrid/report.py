@@ -17,6 +17,18 @@ def success_line(what: str, record: Mapping) -> str:
             f"return {record['mean_return']:.3f}.")
 
 
+def new_layouts_line(new: Mapping | None) -> str:
+    """What the policy does on held-out seeds whose layout no training seed generates."""
+    if new is None:
+        return ("The policy was trained elsewhere: which layouts it saw is not known, so the "
+                "held-out seeds are only those xar did not train on.")
+    if not new["n_layouts"]:
+        return ("Every held-out env seed generates a layout some training seed also generates "
+                "(a small env has few layouts).")
+    return success_line(f"On the {new['n_layouts']} of them whose layout no training seed "
+                        "generates", new)
+
+
 def minigrid_sections(env_name: str, policy: Mapping, timings: Mapping[str, float],
                       scenarios: Sequence[ScenarioResult], out: Path) -> list[Section]:
     """Overview, then per scenario: the room, the scenes, the six conditions."""
@@ -27,10 +39,7 @@ def minigrid_sections(env_name: str, policy: Mapping, timings: Mapping[str, floa
     blocks = [paragraph(f"{env_name}, seen through the agent's egocentric 7 x 7 view; the "
                         f"policy was {where}."),
               paragraph(success_line(f"On {policy['n_layouts']} held-out env seeds", policy)),
-              paragraph(success_line(f"On the {new['n_layouts']} of them whose layout no "
-                                     "training seed generates", new) if new["n_layouts"] else
-                        "Every held-out env seed generates a layout some training seed also "
-                        "generates (a small env has few layouts).", "note"),
+              paragraph(new_layouts_line(new), "note"),
               table(["stage", "seconds"], [(k, float(v)) for k, v in timings.items()], 2),
               paragraph("Panels show the room's walls and lava and, of its objects, only "
                         "those the scene is about; tinted cells are where that change is "

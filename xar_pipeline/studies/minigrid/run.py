@@ -126,13 +126,13 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
     results = write_results(out, manifest, timings, body)
     write_report(out / "report.html", f"xar: {manifest.name}",
                  minigrid_sections(manifest.env.name, body["policy"], timings, scenarios, out))
-    new = policy["new_layouts"]
+    new = policy["new_layouts"] or {"n_layouts": 0}
     summary = (f"success rate on {policy['n_layouts']} held-out env seeds: "
                f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
                f"greedy: {policy['greedy']['success_rate']:.1%}",
                f"on the {new['n_layouts']} of them whose layout was never trained on: "
                + (f"{new['success_rate']:.1%}, greedy {new['greedy']['success_rate']:.1%}"
-                  if new["n_layouts"] else "none"))
+                  if new["n_layouts"] else "none (or not known: trained elsewhere)"))
     return RunResult(out, results, summary, tuple(scenarios))
 
 
@@ -142,8 +142,11 @@ def evaluate(manifest: MiniGridManifest, agent, train_layouts: list[MiniGridLayo
              held_out: list[MiniGridLayout], seed: int) -> dict:
     """The policy on env seeds never trained on, sampling (as the agent acts) and greedily;
     and on those of them whose layout no training seed generates (``new_layouts``): a small
-    env has few layouts (DoorKey-5x5 48), so a held-out seed often repeats a trained one."""
+    env has few layouts (DoorKey-5x5 48), so a held-out seed often repeats a trained one. Of
+    a policy trained elsewhere xar cannot know the layouts it saw: ``new_layouts`` is None."""
     record = success(manifest, agent, held_out, seed)
+    if manifest.policy is not None:
+        return {**record, "new_layouts": None}
     seen = set(layout_signatures(manifest.env.name, sorted({l.env_seed for l in train_layouts}),
                                  manifest.env.kwargs).values())
     held = layout_signatures(manifest.env.name, [l.env_seed for l in held_out],
@@ -269,7 +272,7 @@ def explain(scenario, room: MiniGridDynamics, scenes: list[Scene], models: dict,
     if user is not None:
         seen = egocentric_view(user.room.dynamics)
         user_view = ModelView(user.room.world_model, seen.features, seen.feature_names)
-        moved = frozenset(moved_cells(room, user.room.moved))
+        moved = moved_cells(room, user.room.moved)
     explanations = explain_scenario(scenes, room, learned, ideal, user_view, scenario.locations,
                                     out / "panels" / scenario.id, seed, moved)
     return {name: ConditionResult(choice, explanation.text,
@@ -279,8 +282,9 @@ def explain(scenario, room: MiniGridDynamics, scenes: list[Scene], models: dict,
 
 
 def moved_cells(room: MiniGridDynamics, moved: MovedObject | None) -> list[tuple[str, tuple]]:
-    """Where the user's map and the room differ: the moved object's kind at the cell the
-    user believes and at the cell it is at; nothing for the room as it is."""
+    """Where the user's map and the room differ, ``[believed, actual]``: the moved object's
+    kind at the cell the user believes and at the cell it is at; nothing for the room as
+    it is."""
     if moved is None:
         return []
     at_reset = {o.name: (o.type, o.cell) for o in tracked_objects(room.env)}
