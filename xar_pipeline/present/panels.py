@@ -5,8 +5,8 @@ key in a scene about the key, the door (in its wall) in a scene about the door, 
 a scene about the goal; nothing else but the room's outer wall. In a MiniGrid env's room
 (:class:`~xar_pipeline.envs.minigrid_world.MiniGridDynamics`) the walls and lava stay, the
 room's structure, and of its objects (keys, doors, balls, boxes, goals) only those of the
-scene's concept are drawn, by type and colour; a door left out is drawn as the wall it is
-in. Cells from which the scene's change is possible in the agent's world model are tinted;
+scene's concept are drawn, by type and colour; a closed door left out is drawn as the wall
+it is in, an open one as the gap it leaves. Cells from which the scene's change is possible in the agent's world model are tinted;
 cells where the user expects it and the agent's model says it is impossible are crossed in
 red. A caption under the grid numbers the panel, "(1) take the key", so a strip reads in
 order.
@@ -78,13 +78,14 @@ def keydoor_grid(room: KeyDoorLayout, state, shown: set[tuple[str, str]]) -> Gri
 
 def minigrid_grid(room, state, shown: set[tuple[str, str]]) -> Grid:
     """A MiniGrid env's room in ``state``: its walls and lava, and of its objects those
-    ``shown`` (a colour "" matches any), a door left out drawn as wall."""
+    ``shown`` (a colour "" matches any), a closed door left out drawn as wall."""
     observation(room.env, state)  # restores the state into the room's env
     grid = room.env.unwrapped.grid.copy()
     for index, obj in enumerate(grid.grid):
         if obj is None or obj.type in STRUCTURE or _is_shown(obj, shown):
             continue
-        grid.grid[index] = Wall() if obj.type == "door" else None
+        # a closed door left out is the wall it is in; an open one the gap it leaves
+        grid.grid[index] = Wall() if obj.type == "door" and not obj.is_open else None
     return grid
 
 
