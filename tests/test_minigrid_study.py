@@ -192,3 +192,25 @@ def test_a_policy_that_does_not_fit_the_env_is_one_line(elsewhere, tmp_path):
     done = xar("validate", manifest)
     assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
     assert "policy.path" in done.stderr and "ImgObsWrapper" in done.stderr
+
+
+def test_stepping_into_lava_is_no_success():
+    """MiniGrid's lava ends an episode with reward 0: neither a success nor a plan's end."""
+    import numpy as np
+
+    from xar_pipeline.agents import evaluate_policy
+    from xar_pipeline.agents.evaluate import plan
+    from xar_pipeline.envs.minigrid_world import MiniGridLayout, MiniGridTask
+
+    class Forward:  # LavaGapS7 seed 0: the agent at (1, 1) facing east, lava at (4, 1)
+        def action_probs(self, observations):
+            return np.tile(np.eye(7)[2], (len(observations), 1))
+
+    layouts = [MiniGridLayout(0)]
+
+    def make():
+        return MiniGridTask("MiniGrid-LavaGapS7-v0", layouts)
+
+    result = evaluate_policy(Forward(), make, layouts, 4, seed=0)
+    assert result.success_rate == 0 and result.mean_return == 0
+    assert plan(make, Forward(), (1, 1, 0, 0, 0), seed=0, tries=2) is None

@@ -62,10 +62,13 @@ def test_candidates_hand_counted(room):
                           MovedObject("yellow_door", (2, 2)), MovedObject("yellow_door", (2, 3)),
                           *(MovedObject("yellow_key", c) for c in FREE),
                           *(MovedObject("goal", c) for c in FREE)]
-    # the agent elsewhere frees its start cell (1,3) and takes (1,1)
+    # the agent posed elsewhere takes (1,1) too, and does not free the reset's cell (1,3),
+    # where the reset's agent stands while an object is moved
     moved_agent = candidate_rooms(NAME, {}, SEED, agent=(1, 1, 0))
-    assert MovedObject("yellow_key", (1, 3)) in moved_agent
-    assert MovedObject("yellow_key", (1, 1)) not in moved_agent and len(moved_agent) == 9
+    assert MovedObject("yellow_key", (1, 3)) not in moved_agent
+    assert MovedObject("yellow_key", (1, 1)) not in moved_agent and len(moved_agent) == 7
+    room = MiniGridDynamics(NAME, SEED, agent=(1, 1, 0))
+    assert len(build_candidates(room, NAME, {})) == 7  # every one of them can be built
 
 
 def test_moved_object_round_trips_and_reads():

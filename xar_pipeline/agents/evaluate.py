@@ -67,7 +67,7 @@ def evaluate_policy(
             for j, action in zip(running, actions):
                 obs[j], reward, terminated, truncated, _ = envs[j].step(int(action))
                 totals[j] += float(reward)
-                if terminated:
+                if terminated and reward > 0:  # MiniGrid's lava also ends an episode, with 0
                     successes += 1
                 if not (terminated or truncated):
                     still_running.append(j)
@@ -80,7 +80,8 @@ def evaluate_policy(
 
 def plan(make_env: Callable[[], gym.Env], policy: Policy, start: tuple, seed: int,
          tries: int = 50) -> list[Transition] | None:
-    """The agent's plan from ``start``: its greedy rollout if that reaches the goal, else the
+    """The agent's plan from ``start``: its greedy rollout if that reaches the goal (ends the
+    episode with a reward; stepping into MiniGrid's lava ends it with none), else the
     shortest of ``tries`` sampled rollouts that does (a greedy policy can loop where the
     sampling one it was trained as does not); None if none does.
 
@@ -101,7 +102,7 @@ def plan(make_env: Callable[[], gym.Env], policy: Policy, start: tuple, seed: in
             path.append(Transition(state, env.action_names[action], env.state, float(reward),
                                    bool(terminated)))
             done = terminated or truncated
-        if terminated and (best is None or len(path) < len(best)):
+        if terminated and reward > 0 and (best is None or len(path) < len(best)):
             best = path
         if attempt == 0 and best is not None:
             return best

@@ -51,7 +51,7 @@ from minigrid.envs.babyai.core.roomgrid_level import RoomGridLevel
 from minigrid.minigrid_env import MiniGridEnv
 
 from xar_pipeline.envs.keydoor import DIRECTION_NAMES
-from xar_pipeline.errors import LayoutError, ManifestError
+from xar_pipeline.errors import LayoutError, ManifestError, XarError
 from xar_pipeline.types import State
 
 Cell = tuple[int, int]
@@ -300,8 +300,12 @@ def make_env(name: str, **kwargs: Any) -> gym.Env:
     except gym.error.Error as error:
         raise ManifestError(f"env.name: got {name!r}; allowed: a registered MiniGrid env id, "
                             f"e.g. MiniGrid-DoorKey-8x8-v0 ({error})") from None
-    except TypeError as error:
-        raise ManifestError(f"env.kwargs: {name} does not take {sorted(kwargs)}: {error}") from None
+    # Anything else is the env's own constructor refusing its arguments (an unknown keyword,
+    # a size its assertions reject): MiniGrid raises TypeError, ValueError, AssertionError.
+    except Exception as error:  # noqa: BLE001
+        raise ManifestError(f"env.kwargs: {name} rejected {kwargs}: "
+                            f"{type(error).__name__}: {error or 'an assertion of its own'}"
+                            ) from None
     if not isinstance(env.unwrapped, MiniGridEnv):
         env.close()
         raise ManifestError(f"env.name: got {name!r}, which is not a MiniGrid env; allowed: a "
@@ -365,13 +369,19 @@ class MiniGridDynamics:
             self.env.reset(seed=seed)
         except gym.error.DependencyNotInstalled as error:
             raise ManifestError(f"env.name: {self.name} needs a package: {error}") from None
+        except XarError:  # a wrapper's own (a candidate room's object that cannot move there)
+            raise
+        except Exception as error:  # noqa: BLE001  (the env's generation refusing its settings)
+            raise ManifestError(f"env.kwargs: {self.name} cannot generate a layout with env "
+                                f"seed {seed}: {type(error).__name__}: {error}") from None
         base = _minigrid(self.env)
         self.action_names: tuple[str, ...] = tuple(
             a.name for a in base.actions)[:self.env.action_space.n]
-        self._start = capture(self.env)  # first, while the grid is as the reset left it
-        _check_steps(self.env, self.name, self.seed, check_steps)
+        # first, while the grid is as the reset left it: the checks restore other states
+        self._start = capture(self.env)
         if agent is not None:
             self._start = _with_agent(self.env, self._start, agent)
+        _check_steps(self.env, self.name, self.seed, check_steps)
 
     def start_states(self) -> list[State]:
         return [self._start]
@@ -554,17 +564,18 @@ class MiniGridTask(gym.Wrapper):
         return _minigrid(self.env).gen_obs()["image"]
 
 
-def layout_signatures(name: str, seeds: Sequence[int], kwargs: dict | None = None
-                      ) -> dict[int, bytes]:
-    """What each env seed's reset generates, as bytes (the grid's encoding and the agent's
-    pose): two seeds with equal signatures make the same layout, so held-out seeds whose
-    layout some training seed also makes can be told from truly new ones."""
+def layout_signatures(name: str, seeds: Sequence[int], kwargs: dict | None = None,
+                      pose: bool = True) -> dict[int, bytes]:
+    """What each env seed's reset generates, as bytes (the grid's encoding and, with
+    ``pose``, the agent's start pose): two seeds with equal signatures make the same layout,
+    so held-out seeds whose layout some training seed also makes can be told from truly new
+    ones."""
     env = make_env(name, **(kwargs or {}))
     base = _minigrid(env)
     found = {}
     for seed in seeds:
         env.reset(seed=int(seed))
-        found[int(seed)] = (base.grid.encode().tobytes()
-                            + bytes([*map(int, base.agent_pos), int(base.agent_dir)]))
+        found[int(seed)] = base.grid.encode().tobytes() + (
+            bytes([*map(int, base.agent_pos), int(base.agent_dir)]) if pose else b"")
     env.close()
     return found

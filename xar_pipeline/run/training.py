@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from importlib import metadata
 import sys
 import time
 from pathlib import Path
@@ -52,8 +53,9 @@ MARKER_KEYS = {"fingerprint": str, "sha256": dict, "timesteps": int, "checks": l
                "seconds": (int, float), "seconds_checking": (int, float)}
 TRAINING_FILES = (POLICY_FILE, EXPERIENCE_FILE)
 #: the marker's format, part of the fingerprint: 2 records the files' SHA-256, so a marker
-#: of an older xar (none) reads as another training, and the run trains again
-MARKER_FORMAT = 2
+#: of an older xar (none) reads as another training, and the run trains again; 3: PPO no
+#: longer divides MiniGrid's image codes by 255, so an egocentric training before it is another
+MARKER_FORMAT = 3
 
 
 def trained_agent(manifest, train_layouts: list, out: Path, seeds: Seeds, log):
@@ -121,6 +123,8 @@ def training_fingerprint(manifest, train_layouts: list) -> str:
     """What a finished training depends on; a rerun with the same fingerprint reuses it."""
     training = {k: v for k, v in manifest.to_dict()["training"].items() if k != "eval_episodes"}
     settings = {"xar_version": __version__, "env": manifest.to_dict()["env"],
+                # MiniGrid generates a MiniGrid env's layouts from their seeds
+                "minigrid": metadata.version("minigrid"),
                 "training": training, "seed": manifest.seed,
                 "layouts": [l.layout_id for l in train_layouts], "marker": MARKER_FORMAT}
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()

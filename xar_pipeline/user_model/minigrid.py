@@ -102,15 +102,18 @@ def candidate_rooms(name: str, kwargs: Mapping[str, Any] | None, env_seed: int,
     In this order, at most :data:`MAX_CANDIDATES` in all: each door at every other cell of its
     wall line (:func:`door_cells`); each key, ball or box (not one inside a box) on every other
     free floor cell; each goal on every other free floor cell. Free floor: an empty cell that
-    is not the agent's start cell (``agent``'s, else the reset's); whether the agent can reach
+    is not the agent's start cell (``agent``'s, nor the reset's); whether the agent can reach
     it does not matter. Cells are taken row by row, MiniGrid's own order.
     """
     env = make_env(name, **dict(kwargs or {}))
     try:
         env.reset(seed=env_seed)
         base = env.unwrapped
-        start = tuple(int(v) for v in (agent[:2] if agent is not None else base.agent_pos))
-        free = [c for c in _cells(base.grid) if base.grid.get(*c) is None and c != start]
+        # neither the agent's cell nor the reset's: the reset's agent stands there while an
+        # object is moved (move_object), before the scenario's pose is put in
+        starts = {tuple(int(v) for v in base.agent_pos)}
+        starts |= {tuple(int(v) for v in agent[:2])} if agent is not None else set()
+        free = [c for c in _cells(base.grid) if base.grid.get(*c) is None and c not in starts]
         options: list[MovedObject | None] = [None]
         for obj in tracked_objects(env):
             if obj.type == "door":

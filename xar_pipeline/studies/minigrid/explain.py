@@ -27,8 +27,10 @@ def explain(model: Any, env_id: str, out_dir: str | Path, *,
     ----------
     model
         The path of a zip SB3's ``model.save`` wrote, or a PPO, A2C or DQN model (saved to a
-        temporary zip and read back as data, as a zip from elsewhere is). It must see the env
-        through MiniGrid's ``ImgObsWrapper`` (the egocentric 7 x 7 image).
+        temporary zip and read back as data, as a zip from elsewhere is; ``results.json``
+        then names that temporary file, and its SHA-256 and the run folder's ``policy.zip``
+        are the model's). It must see the env through MiniGrid's ``ImgObsWrapper`` (the
+        egocentric 7 x 7 image).
     env_id, env_kwargs
         A registered MiniGrid env id and its keyword arguments.
     out_dir

@@ -133,6 +133,16 @@ def check(manifest: MiniGridManifest, source: str) -> None:
     if env.name.startswith("xar/"):
         raise ManifestError(f"{source}: env.name: got {env.name!r}, one of xar's own envs; "
                             "allowed: a MiniGrid env id (the key/door room is env.id: keydoor)")
+    fixed = {"render_mode": "xar renders headless itself", "agent_view_size":
+             "the study sees the paper's 7 x 7 view"}
+    for key, why in fixed.items():
+        if key in env.kwargs and not (key == "agent_view_size" and env.kwargs[key] == 7):
+            raise ManifestError(f"{source}: env.kwargs.{key}: got {env.kwargs[key]!r}; not "
+                                f"allowed: {why}")
+    steps = env.kwargs.get("max_steps", 1)
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+        raise ManifestError(f"{source}: env.kwargs.max_steps: got {steps!r}; allowed: an "
+                            "integer of at least 1")
     for key, value in env.kwargs.items():
         if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_KWARG:
             raise ManifestError(f"{source}: env.kwargs.{key}: got {value}; allowed: at most "

@@ -25,8 +25,10 @@ def new_layouts_line(new: Mapping | None) -> str:
     if not new["n_layouts"]:
         return ("Every held-out env seed generates a layout some training seed also generates "
                 "(a small env has few layouts).")
-    return success_line(f"On the {new['n_layouts']} of them whose layout no training seed "
-                        "generates", new)
+    return success_line(f"On the {new['n_layouts']} of them whose layout (grid and start "
+                        "pose) no training seed generates", new) + (
+        f" {new['new_grids']} of them have a grid no training seed generates; the others "
+        "differ from a trained layout only in where the agent starts.")
 
 
 def minigrid_sections(env_name: str, policy: Mapping, timings: Mapping[str, float],

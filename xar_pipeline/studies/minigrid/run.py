@@ -119,7 +119,8 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
                                 conditions.get(s.id))
                  for s in manifest.scenarios]
     # 8. results.json and report.html.
-    body = {"policy": {**policy, "train_seeds": len(train_layouts),
+    trained_here = manifest.policy is None  # of a policy from elsewhere, not known
+    body = {"policy": {**policy, "train_seeds": len(train_layouts) if trained_here else None,
                        "held_out_seeds": len(held_out), **policy_record(training_log)},
             "world_models": {sid: m["entry"] for sid, m in models.items()},
             "scenarios": [s.to_dict() for s in scenarios]}
@@ -143,16 +144,22 @@ def evaluate(manifest: MiniGridManifest, agent, train_layouts: list[MiniGridLayo
     """The policy on env seeds never trained on, sampling (as the agent acts) and greedily;
     and on those of them whose layout no training seed generates (``new_layouts``): a small
     env has few layouts (DoorKey-5x5 48), so a held-out seed often repeats a trained one. Of
-    a policy trained elsewhere xar cannot know the layouts it saw: ``new_layouts`` is None."""
+    a policy trained elsewhere xar cannot know the layouts it saw: ``new_layouts`` is None.
+    ``new_layouts.new_grids`` counts those whose grid alone is new (not only the start pose)."""
     record = success(manifest, agent, held_out, seed)
     if manifest.policy is not None:
         return {**record, "new_layouts": None}
-    seen = set(layout_signatures(manifest.env.name, sorted({l.env_seed for l in train_layouts}),
-                                 manifest.env.kwargs).values())
-    held = layout_signatures(manifest.env.name, [l.env_seed for l in held_out],
-                             manifest.env.kwargs)
-    new = [layout for layout in held_out if held[layout.env_seed] not in seen]
-    record["new_layouts"] = success(manifest, agent, new, seed) if new else {"n_layouts": 0}
+    trained = sorted({l.env_seed for l in train_layouts})
+    held_seeds = [l.env_seed for l in held_out]
+    new_seeds = {}
+    for pose in (True, False):
+        seen = set(layout_signatures(manifest.env.name, trained, manifest.env.kwargs,
+                                     pose).values())
+        held = layout_signatures(manifest.env.name, held_seeds, manifest.env.kwargs, pose)
+        new_seeds[pose] = {s for s in held_seeds if held[s] not in seen}
+    new = [layout for layout in held_out if layout.env_seed in new_seeds[True]]
+    record["new_layouts"] = {**(success(manifest, agent, new, seed) if new else
+                                {"n_layouts": 0}), "new_grids": len(new_seeds[False])}
     return record
 
 
