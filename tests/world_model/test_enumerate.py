@@ -20,3 +20,20 @@ def test_tiny_room_has_the_hand_counted_states(tiny_layout):
 def test_a_fixed_start_reaches_the_same_states(tiny_layout):
     fixed = enumerate_world_model(KeyDoorDynamics(tiny_layout))
     assert fixed.number_of_nodes() == 45
+
+
+def test_steps_to_end_counts_back_from_the_ending_edges():
+    """A hand-drawn graph: a -> b -> c (ends), b -> d (ends, but not the kind asked for),
+    e -> e: c is one step from b, two from a; e never gets there."""
+    import networkx as nx
+
+    from xar_pipeline.world_model import steps_to_end
+
+    graph = nx.MultiDiGraph()
+    graph.add_edge("a", "b", key="go", terminated=False, reward=0.0)
+    graph.add_edge("b", "c", key="go", terminated=True, reward=1.0)
+    graph.add_edge("b", "d", key="jump", terminated=True, reward=0.0)
+    graph.add_edge("e", "e", key="stay", terminated=False, reward=0.0)
+    rewarded = steps_to_end(graph, lambda data: data["terminated"] and data["reward"] > 0)
+    assert rewarded == {"b": 1, "a": 2}
+    assert steps_to_end(graph, lambda data: data["terminated"]) == {"b": 1, "a": 2}

@@ -13,7 +13,6 @@ optimal in ``c`` but not in the agent's room: a *discriminating* query of ``c``
 from __future__ import annotations
 
 import re
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +27,7 @@ from xar_pipeline.envs.keydoor import (
 )
 from xar_pipeline.errors import QueryError, shown
 from xar_pipeline.types import State
-from xar_pipeline.world_model import enumerate_world_model
+from xar_pipeline.world_model import enumerate_world_model, steps_to_end
 
 
 @dataclass(frozen=True)
@@ -151,16 +150,7 @@ def distances_to_goal(layout: KeyDoorLayout) -> dict[State, int]:
     """Steps to the goal from every state of ``layout`` (reverse breadth-first search)."""
     if layout not in _DISTANCES:
         graph = enumerate_world_model(KeyDoorDynamics(layout.room))
-        goals = [s for s, t, data in graph.edges(data=True) if data["terminated"]]
-        distance = {s: 1 for s in goals}
-        frontier = deque(goals)
-        while frontier:
-            s = frontier.popleft()
-            for p in graph.predecessors(s):
-                if p not in distance:
-                    distance[p] = distance[s] + 1
-                    frontier.append(p)
-        _DISTANCES[layout] = distance
+        _DISTANCES[layout] = steps_to_end(graph, lambda data: data["terminated"])
     return _DISTANCES[layout]
 
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 import copy
 import itertools
 import re
-from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
@@ -44,7 +43,7 @@ from xar_pipeline.types import State, WorldModel
 from xar_pipeline.user_model import UserModelConfig, UserModelEstimate, estimate_among
 from xar_pipeline.user_model.cav import MAX_COORDINATE_DIGITS, MAX_QUERY_LENGTH, Query
 from xar_pipeline.user_model.embed import labelled_graph
-from xar_pipeline.world_model import enumerate_world_model
+from xar_pipeline.world_model import enumerate_world_model, steps_to_end
 
 #: At most this many candidates, the agent's own room included, taken in
 #: :func:`candidate_rooms`'s order (doors, then movable objects, then goals): every candidate
@@ -427,17 +426,7 @@ def optimal_minigrid_actions(world_model: WorldModel) -> dict[State, frozenset[s
     """The actions that start a shortest way to a rewarded end, for every state from which
     one is reached: steps by breadth-first search backwards from the rewarded terminal edges
     (stepping into lava ends an episode too, unrewarded)."""
-    distance: dict[State, int] = {}
-    for s, _, data in world_model.edges(data=True):
-        if data["terminated"] and data["reward"] > 0:
-            distance[s] = 1
-    frontier = deque(distance)
-    while frontier:
-        state = frontier.popleft()
-        for previous in world_model.predecessors(state):
-            if previous not in distance:
-                distance[previous] = distance[state] + 1
-                frontier.append(previous)
+    distance = steps_to_end(world_model, lambda data: data["terminated"] and data["reward"] > 0)
     table = {}
     for state in distance:
         steps: dict[str, float] = {}

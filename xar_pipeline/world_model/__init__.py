@@ -9,7 +9,7 @@
 
 from xar_pipeline.world_model.build import build_world_model, n_transitions
 from xar_pipeline.world_model.compare import WorldModelDifference, compare_world_models
-from xar_pipeline.world_model.enumerate import Dynamics, enumerate_world_model
+from xar_pipeline.world_model.enumerate import Dynamics, enumerate_world_model, steps_to_end
 from xar_pipeline.world_model.io import load_world_model, save_world_model, save_world_models
 from xar_pipeline.world_model.record import (
     Experience,
@@ -24,5 +24,5 @@ __all__ = [
     "Dynamics", "Experience", "ExperienceRecorder", "WorldModelDifference",
     "build_world_model", "compare_world_models", "enumerate_world_model", "explore",
     "load_experience", "load_world_model", "merge_experience", "n_transitions",
-    "save_experience", "save_world_model", "save_world_models",
+    "save_experience", "save_world_model", "save_world_models", "steps_to_end",
 ]

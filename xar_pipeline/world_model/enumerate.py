@@ -62,3 +62,17 @@ def enumerate_world_model(
         for node in graph.nodes:
             graph.nodes[node]["label"] = state_label(node)
     return graph
+
+
+def steps_to_end(world_model: WorldModel, ends: Callable[[dict], bool]) -> dict[State, int]:
+    """How many steps each state is from an edge that ``ends`` accepts (1: one leaves it),
+    by breadth-first search backwards; a state from which none is reached is absent."""
+    distance = {s: 1 for s, _, data in world_model.edges(data=True) if ends(data)}
+    frontier = deque(distance)
+    while frontier:
+        state = frontier.popleft()
+        for previous in world_model.predecessors(state):
+            if previous not in distance:
+                distance[previous] = distance[state] + 1
+                frontier.append(previous)
+    return distance
