@@ -127,13 +127,14 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
     results = write_results(out, manifest, timings, body)
     write_report(out / "report.html", f"xar: {manifest.name}",
                  minigrid_sections(manifest.env.name, body["policy"], timings, scenarios, out))
-    new = policy["new_layouts"] or {"n_layouts": 0}
+    new = policy["new_layouts"]
     summary = (f"success rate on {policy['n_layouts']} held-out env seeds: "
                f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
                f"greedy: {policy['greedy']['success_rate']:.1%}",
+               "layouts never trained on: not known (trained elsewhere)" if new is None else
                f"on the {new['n_layouts']} of them whose layout was never trained on: "
                + (f"{new['success_rate']:.1%}, greedy {new['greedy']['success_rate']:.1%}"
-                  if new["n_layouts"] else "none (or not known: trained elsewhere)"))
+                  if new["n_layouts"] else "none"))
     return RunResult(out, results, summary, tuple(scenarios))
 
 
