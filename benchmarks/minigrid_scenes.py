@@ -24,7 +24,7 @@ import torch
 
 from xar_pipeline.run import parse_manifest
 from xar_pipeline.run.training import load_policy
-from xar_pipeline.studies.minigrid.run import scenario_room, scenario_scenes
+from xar_pipeline.studies.minigrid.run import egocentric_view, scenario_room, scenario_scenes
 from xar_pipeline.studies.minigrid.manifest import ScenarioConfig
 from xar_pipeline.world_model import enumerate_world_model
 
@@ -58,7 +58,7 @@ def main() -> None:
     for i, env_seed in enumerate(seeds):
         room = scenario_room(manifest, ScenarioConfig(f"seed-{env_seed}", env_seed))
         ideal = enumerate_world_model(room, max_states=manifest.world_model.max_states)
-        scenes = scenario_scenes(manifest, agent, room, ideal, i, print)
+        scenes = scenario_scenes(manifest, agent, room, egocentric_view(room), ideal, i, print)
         if not scenes:
             continue
         plans += 1

@@ -156,6 +156,11 @@ def _names(objects: Sequence[WorldObj]) -> list[str]:
     return names
 
 
+def action_names(env: gym.Env) -> tuple[str, ...]:
+    """The names of ``env``'s actions, in its action space's order (MiniGrid's ``Actions``)."""
+    return tuple(a.name for a in _minigrid(env).actions)[:env.action_space.n]
+
+
 def _minigrid(env: gym.Env) -> MiniGridEnv:
     base = env.unwrapped
     if not isinstance(base, MiniGridEnv):
@@ -374,9 +379,7 @@ class MiniGridDynamics:
         except Exception as error:  # noqa: BLE001  (the env's generation refusing its settings)
             raise ManifestError(f"env.kwargs: {self.name} cannot generate a layout with env "
                                 f"seed {seed}: {type(error).__name__}: {error}") from None
-        base = _minigrid(self.env)
-        self.action_names: tuple[str, ...] = tuple(
-            a.name for a in base.actions)[:self.env.action_space.n]
+        self.action_names = action_names(self.env)
         # first, while the grid is as the reset left it: the checks restore other states
         self._start = capture(self.env)
         if agent is not None:
@@ -511,9 +514,7 @@ class MiniGridTask(gym.Wrapper):
         super().__init__(env)
         self.layouts = list(layouts)
         self.observation_space = env.observation_space["image"]
-        base = _minigrid(env)
-        self.action_names: tuple[str, ...] = tuple(a.name for a in base.actions)[
-            :env.action_space.n]
+        self.action_names = action_names(env)
         self.layout: MiniGridLayout | None = None
         self._draw = np.random.default_rng()
 

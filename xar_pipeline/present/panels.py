@@ -6,10 +6,10 @@ a scene about the goal; nothing else but the room's outer wall. In a MiniGrid en
 (:class:`~xar_pipeline.envs.minigrid_world.MiniGridDynamics`) the walls and lava stay, the
 room's structure, and of its objects (keys, doors, balls, boxes, goals) only those of the
 scene's concept are drawn, by type and colour; a closed door left out is drawn as the wall
-it is in, an open one as the gap it leaves. Cells from which the scene's change is possible in the agent's world model are tinted;
-cells where the user expects it and the agent's model says it is impossible are crossed in
-red. A caption under the grid numbers the panel, "(1) take the key", so a strip reads in
-order.
+it is in, an open one as the gap it leaves. Cells from which the scene's change is possible
+in the agent's world model are tinted; cells where the user expects it and the agent's model
+says it is impossible are crossed in red. A caption under the grid numbers the panel, "(1)
+take the key", so a strip reads in order.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from xar_pipeline._files import write_atomic
 from xar_pipeline.envs.keydoor import KeyDoorLayout, ahead_of
-from xar_pipeline.envs.minigrid_world import observation
+from xar_pipeline.envs.minigrid_world import restore
 from xar_pipeline.present.conditions import ACTED_ON, Edge
 from xar_pipeline.types import Scene
 
@@ -79,7 +79,7 @@ def keydoor_grid(room: KeyDoorLayout, state, shown: set[tuple[str, str]]) -> Gri
 def minigrid_grid(room, state, shown: set[tuple[str, str]]) -> Grid:
     """A MiniGrid env's room in ``state``: its walls and lava, and of its objects those
     ``shown`` (a colour "" matches any), a closed door left out drawn as wall."""
-    observation(room.env, state)  # restores the state into the room's env
+    restore(room.env, state)
     grid = room.env.unwrapped.grid.copy()
     for index, obj in enumerate(grid.grid):
         if obj is None or obj.type in STRUCTURE or _is_shown(obj, shown):

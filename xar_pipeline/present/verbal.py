@@ -17,6 +17,7 @@ from xar_pipeline.envs.keydoor import (
     ahead_of,
     cell_at_offset,
 )
+from xar_pipeline.envs.minigrid_world import restore
 from xar_pipeline.present.conditions import (
     ACTED_ON,
     NO_DIFFERENCE,
@@ -135,23 +136,23 @@ def explain_choice(choice: Choice, scenes: Sequence[Scene], room,
     return sentence + (f" because {reason}." if reason else ".")
 
 
-def sequence_sentence(scenes: Sequence[Scene], phrase, locations: Mapping[str, Cell]) -> str:
+def sequence_sentence(scenes: Sequence[Scene], say_act, locations: Mapping[str, Cell]) -> str:
     """Every step, moves in one heading merged: "After going straight south, I am going to
     pick up the key at location B, ..."; moves before the first pickup or door go first.
-    ``phrase(scene, take)`` says a step that acts on a thing."""
+    ``say_act(scene, take)`` says a step that acts on a thing."""
     phrases: list[str] = []
     first_act = None
     for scene in scenes:
         t = scene.transition
         if t.action == "forward" and t.next_state[:2] != t.state[:2]:
-            phrase_ = "go straight " + DIRECTION_NAMES[t.state[2] % 4]
+            phrase = "go straight " + DIRECTION_NAMES[t.state[2] % 4]
             if t.terminated:  # the step onto the goal ends the episode
-                phrase_ = f"reach the goal at {place(t.next_state[:2], locations)}"
-            if not phrases or phrases[-1] != phrase_:
-                phrases.append(phrase_)
+                phrase = f"reach the goal at {place(t.next_state[:2], locations)}"
+            if not phrases or phrases[-1] != phrase:
+                phrases.append(phrase)
         elif t.action in ACTED_ON and t.next_state != t.state:
             first_act = len(phrases) if first_act is None else first_act
-            phrases.append(phrase(scene, take="pick up"))
+            phrases.append(say_act(scene, take="pick up"))
     first_act = first_act or 0  # no act: every phrase is said after "I am going to"
     before, rest = phrases[:first_act], phrases[first_act:]
     intro = f"After {_join([_gerund(p) for p in before])}, I" if before else "I"
@@ -205,7 +206,7 @@ def object_phrase(scene: Scene, room, locations: Mapping[str, Cell], take: str =
 
 def thing_ahead(room, state) -> str:
     """What lies in the cell the agent faces in ``state``, in MiniGrid's words: "yellow key"."""
-    room.observation(state)  # restores the state into the room's env
+    restore(room.env, state)
     found = room.env.unwrapped.grid.get(*ahead_of(state))
     if found is None:
         return "floor"

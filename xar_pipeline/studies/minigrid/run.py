@@ -34,6 +34,7 @@ from xar_pipeline.envs.minigrid_world import (
     MiniGridDynamics,
     MiniGridLayout,
     layout_signatures,
+    restore,
     tracked_objects,
 )
 from xar_pipeline.errors import ManifestError
@@ -91,6 +92,8 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
     # 4. World models of each scenario's layout: learned and ideal, saved and compared.
     with timings.stage("world_models"):
         rooms = {s.id: scenario_room(manifest, s) for s in manifest.scenarios}
+        # one view a room: importance and present see the same states (cached images)
+        views = {sid: egocentric_view(room) for sid, room in rooms.items()}
         models = {sid: world_models(manifest, agent, experience, room, out, seeds["explore"])
                   for sid, room in rooms.items()}
     # 5. The user's world model, for scenarios with queries: which room with one object
@@ -101,15 +104,15 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
                  for s in manifest.scenarios if s.user_model is not None}
     # 6. Importance: the scenes of the agent's plan from each scenario's start to the goal.
     with timings.stage("importance"):
-        scenes = {sid: scenario_scenes(manifest, agent, room, models[sid]["ideal"],
+        scenes = {sid: scenario_scenes(manifest, agent, room, views[sid], models[sid]["ideal"],
                                        seeds["importance"], log)
                   for sid, room in rooms.items()} if manifest.importance else {}
     start_images = {sid: render_start(room, out / "panels" / f"{sid}_start.png")
                     for sid, room in rooms.items()}
     # 7. The six conditions' explanations of each scenario, in words and panels.
     with timings.stage("present"):
-        conditions = {s.id: explain(s, rooms[s.id], scenes[s.id], models[s.id], users.get(s.id),
-                                    out, derive(seeds["present"], i))
+        conditions = {s.id: explain(s, rooms[s.id], views[s.id], scenes[s.id], models[s.id],
+                                    users.get(s.id), out, derive(seeds["present"], i))
                       for i, s in enumerate(manifest.scenarios) if scenes.get(s.id)}
     scenarios = [ScenarioResult(s.id, manifest.layout(s),
                                 s.user_model.queries if s.user_model else (), dict(s.locations),
@@ -238,8 +241,7 @@ def user_model(manifest: MiniGridManifest, scenario, room: MiniGridDynamics, lea
 
 
 def room_layout(room: MiniGridDynamics) -> MiniGridLayout:
-    start = room.start_states()[0]
-    return MiniGridLayout(room.seed, None if room.agent is None else tuple(start[:3]))
+    return MiniGridLayout(room.seed, room.agent)
 
 
 def egocentric_view(room: MiniGridDynamics) -> EgocentricView:
@@ -247,8 +249,8 @@ def egocentric_view(room: MiniGridDynamics) -> EgocentricView:
     return EgocentricView(lambda state: room.observation(state)["image"])
 
 
-def scenario_scenes(manifest: MiniGridManifest, agent, room: MiniGridDynamics, ideal,
-                    seed: int, log) -> list[Scene]:
+def scenario_scenes(manifest: MiniGridManifest, agent, room: MiniGridDynamics,
+                    view: EgocentricView, ideal, seed: int, log) -> list[Scene]:
     """Plan from the scenario's start and explain each step: importance exact on the ideal
     world model (and by Monte Carlo rollouts in the env when asked), SHAP over the view."""
     layout = room_layout(room)
@@ -262,18 +264,18 @@ def scenario_scenes(manifest: MiniGridManifest, agent, room: MiniGridDynamics, i
         log(f"warning: the policy found no way to the goal from {list(start)} with env seed "
             f"{room.seed}; no scenes (train longer)")
         return []
-    horizon = make_room_env().max_steps
+    horizon = room.env.unwrapped.max_steps
     rewards = RewardModel(edge_reward=lambda data: float(data["reward"] > 0),
                           time_weight=lambda t: goal_reward(t, horizon), horizon=horizon)
-    return explain_plan(steps, agent, egocentric_view(room), ideal, room.action_names, rewards,
+    return explain_plan(steps, agent, view, ideal, room.action_names, rewards,
                         manifest.importance, seed, monte_carlo=(make_room_env, room))
 
 
-def explain(scenario, room: MiniGridDynamics, scenes: list[Scene], models: dict,
-            user: UserModel | None, out: Path, seed: int) -> dict[str, ConditionResult]:
+def explain(scenario, room: MiniGridDynamics, view: EgocentricView, scenes: list[Scene],
+            models: dict, user: UserModel | None, out: Path, seed: int
+            ) -> dict[str, ConditionResult]:
     """Each condition's explanation of one scenario, in words and panels; the user's map is
     the room the estimate picked, seen as the agent would see it."""
-    view = egocentric_view(room)
     learned, ideal = (ModelView(models[kind], view.features, view.feature_names)
                       for kind in ("learned", "ideal"))
     user_view, moved = None, None
@@ -303,6 +305,6 @@ def moved_cells(room: MiniGridDynamics, moved: MovedObject | None) -> list[tuple
 
 def render_start(room: MiniGridDynamics, path: Path) -> Path:
     """A PNG of the scenario's first state, from MiniGrid's own renderer."""
-    room.observation(room.start_states()[0])  # restores it
+    restore(room.env, room.start_states()[0])
     frame = Image.fromarray(room.env.unwrapped.get_frame(highlight=False))
     return write_atomic(path, lambda tmp: frame.save(tmp, format="PNG"))
