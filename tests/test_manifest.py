@@ -183,12 +183,13 @@ def test_pet_robot_user_names_are_safe_file_names(users, message):
 
 
 def test_the_weight_estimate_is_what_sb3_builds():
-    from xar_pipeline.agents.ppo import PPOAgent, make_vec_env
-    from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout, keydoor_spaces
+    from xar_pipeline.agents.ppo import PPOAgent
+    from xar_pipeline.envs.keydoor import KeyDoorLayout, keydoor_spaces
+    from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
 
     m = parse_manifest(manifest(training={"net_arch": [16, 8], "n_steps": 128, "batch_size": 64}))
     room = KeyDoorLayout(7, ((1, 4),), (3, 2))
-    agent = PPOAgent.create(make_vec_env(lambda _: KeyDoorEnv(layouts=[room]), 1, 0), m.training, 0)
+    agent = PPOAgent.create(KeyDoorVecEnv([room], 1), m.training, 0)
     built = sum(p.numel() for p in agent.model.policy.parameters())
     seen, actions = keydoor_spaces(7, "symbolic")
     assert built == m.training.parameter_count(seen.shape[0], actions.n)

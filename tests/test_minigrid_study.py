@@ -198,7 +198,7 @@ def test_stepping_into_lava_is_no_success():
     """MiniGrid's lava ends an episode with reward 0: neither a success nor a plan's end."""
     import numpy as np
 
-    from xar_pipeline.agents import evaluate_policy
+    from xar_pipeline.agents import EnvRollouts, evaluate_policy
     from xar_pipeline.agents.evaluate import plan
     from xar_pipeline.envs.minigrid_world import MiniGridLayout, MiniGridTask
 
@@ -211,6 +211,7 @@ def test_stepping_into_lava_is_no_success():
     def make():
         return MiniGridTask("MiniGrid-LavaGapS7-v0", layouts)
 
-    result = evaluate_policy(Forward(), make, layouts, 4, seed=0)
+    result = evaluate_policy(Forward(), lambda n: EnvRollouts([make() for _ in range(n)]),
+                             layouts, 4, seed=0)
     assert result.success_rate == 0 and result.mean_return == 0
     assert plan(make, Forward(), (1, 1, 0, 0, 0), seed=0, tries=2) is None

@@ -1,8 +1,14 @@
 import numpy as np
 import pytest
 
-from xar_pipeline.agents import PPOAgent, PPOConfig, evaluate_policy, make_vec_env
-from xar_pipeline.envs.keydoor import KeyDoorEnv, keydoor_spaces, symbolic_observation
+from xar_pipeline.agents import EnvRollouts, PPOAgent, PPOConfig, evaluate_policy
+from xar_pipeline.envs.keydoor import (
+    KeyDoorEnv,
+    all_layouts,
+    keydoor_spaces,
+    symbolic_observation,
+)
+from xar_pipeline.envs.keydoor_batch import KeyDoorBatch, KeyDoorVecEnv
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.types import Policy
 
@@ -10,7 +16,8 @@ TINY = PPOConfig(n_envs=2, n_steps=128, batch_size=64, n_epochs=2)
 
 
 def trained(observation="symbolic", seed=0, steps=512):
-    vec = make_vec_env(lambda i: KeyDoorEnv(size=5, observation=observation), TINY.n_envs, seed)
+    vec = KeyDoorVecEnv(all_layouts(5), TINY.n_envs, observation)
+    vec.seed(seed)
     agent = PPOAgent.create(vec, TINY, seed)
     agent.learn(steps)
     return agent, vec
@@ -134,22 +141,23 @@ def test_evaluate_policy_known_answers(tiny_layout):
     for action in SOLUTION:
         path.append((state, int(action)))
         state = transition(tiny_layout, state, action)[0]
-    def env():
-        return KeyDoorEnv(size=5, layouts=[tiny_layout], max_steps=20)
-
-    solver = ScriptedPolicy(tiny_layout, path)
-    result = evaluate_policy(solver, env, [tiny_layout], n_episodes=4, seed=0)
-    assert result.success_rate == 1.0
-    assert result.mean_return == pytest.approx(1 - 0.9 * 7 / 20)
-    spinner = ScriptedPolicy(tiny_layout, [])  # always turns left
-    assert evaluate_policy(spinner, env, [tiny_layout], 4, 0).success_rate == 0.0
+    # the env one by one and the room as arrays give the same answers
+    for rollouts in (lambda n: EnvRollouts([KeyDoorEnv(size=5, layouts=[tiny_layout],
+                                                       max_steps=20) for _ in range(n)]),
+                     lambda n: KeyDoorBatch([tiny_layout], n, max_steps=20)):
+        solver = ScriptedPolicy(tiny_layout, path)
+        result = evaluate_policy(solver, rollouts, [tiny_layout], n_episodes=4, seed=0)
+        assert result.success_rate == 1.0
+        assert result.mean_return == pytest.approx(1 - 0.9 * 7 / 20)
+        spinner = ScriptedPolicy(tiny_layout, [])  # always turns left
+        assert evaluate_policy(spinner, rollouts, [tiny_layout], 4, 0).success_rate == 0.0
 
 
 def test_evaluation_does_not_depend_on_the_batch(agent):
-    def env():
-        return KeyDoorEnv(size=5)
-
-    layouts = env().layouts[:5]
-    results = {evaluate_policy(agent, env, layouts, 12, seed=1, deterministic=False, batch=b)
-               for b in (1, 5, 12)}
+    layouts = all_layouts(5)[:5]
+    one_by_one = [lambda n: EnvRollouts([KeyDoorEnv(size=5, layouts=layouts) for _ in range(n)])]
+    results = {evaluate_policy(agent, rollouts, layouts, 12, seed=1, deterministic=False,
+                               batch=b)
+               for b in (1, 5, 12)
+               for rollouts in [lambda n: KeyDoorBatch(layouts, n)] + one_by_one}
     assert len(results) == 1

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorEnv, KeyDoorView, transition
+from xar_pipeline.envs.keydoor_batch import KeyDoorBatch
 from xar_pipeline.importance.ate import (
     MarkovChainModel,
     blocked_actions,
@@ -105,9 +106,9 @@ def test_exact_importance_lies_in_the_monte_carlo_interval(tiny_layout, concept)
     exact = [exact_expected_reward(model, probs, start, 100, weight, blocked=b)
              for b in (None, blocked_actions(model, *concept.endpoints(
                  view.features(model.states), view.feature_names)))]
-    make_env = lambda: KeyDoorEnv(size=5, layouts=[tiny_layout], max_steps=100)  # noqa: E731
     for value, blocker in zip(exact, (None, realizes)):
-        mc = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1, 2000, 0, blocker)
+        mc = monte_carlo_expected_reward(lambda n: KeyDoorBatch([tiny_layout], n, max_steps=100),
+                                         policy, dynamics, start, 1, 2000, 0, blocker)
         assert mc.low <= value <= mc.high
     assert exact[0] == pytest.approx(uniform_reward_by_stepping(tiny_layout, 100), abs=1e-12)
     if concept.name == "take the key":  # without the key the door stays shut

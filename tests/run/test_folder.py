@@ -89,11 +89,12 @@ def test_a_changed_manifest_leaves_no_file_of_the_old_one(run_copy, tmp_path):
 
 
 def test_a_policy_copied_from_another_run_is_refused_by_name(run_copy, tmp_path):
-    from xar_pipeline.agents import PPOAgent, make_vec_env
-    from xar_pipeline.envs.keydoor import KeyDoorEnv
+    from xar_pipeline.agents import PPOAgent
+    from xar_pipeline.envs.keydoor import all_layouts
+    from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
 
     manifest = load_manifest(write_tiny(tmp_path / "seed4.yaml", seed=4))
-    env = make_vec_env(lambda i: KeyDoorEnv(size=5), manifest.training.n_envs, 4)
+    env = KeyDoorVecEnv(all_layouts(5), manifest.training.n_envs)
     PPOAgent.create(env, manifest.training, 4).save(run_copy / "policy.zip")  # another seed's
     done = xar("run", write_tiny(tmp_path / "tiny.yaml"), "--out", run_copy)
     assert done.returncode == 2 and "Traceback" not in done.stderr

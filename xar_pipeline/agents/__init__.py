@@ -6,11 +6,11 @@ reads a model saved by SB3 elsewhere (PPO, A2C, DQN) as data; it imports torch o
 it loads one.
 """
 
-from xar_pipeline.agents.evaluate import choose_action, evaluate_policy
+from xar_pipeline.agents.evaluate import EnvRollouts, choose_action, evaluate_policy
 from xar_pipeline.agents.ppo_config import PPOConfig
 from xar_pipeline.agents.tabular import TabularAgent, TabularConfig, run_episode
 
-_PPO_NAMES = ("PPOAgent", "make_vec_env")
+_PPO_NAMES = ("PPOAgent", "RecordedVecEnv")
 _SB3_NAMES = ("PolicyZip", "load_sb3")
 
 
@@ -26,5 +26,6 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["PPOAgent", "PPOConfig", "PolicyZip", "TabularAgent", "TabularConfig",
-           "choose_action", "evaluate_policy", "load_sb3", "make_vec_env", "run_episode"]
+__all__ = ["EnvRollouts", "PPOAgent", "PPOConfig", "PolicyZip", "RecordedVecEnv",
+           "TabularAgent", "TabularConfig", "choose_action", "evaluate_policy", "load_sb3",
+           "run_episode"]

@@ -2,12 +2,87 @@
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from typing import Callable, Protocol, Sequence
 
 import gymnasium as gym
 import numpy as np
 
-from xar_pipeline.types import EvaluationResult, Policy, Transition
+from xar_pipeline.types import EvaluationResult, Policy, State, Transition
+
+
+class Rollouts(Protocol):
+    """Episodes of one env side by side, stepped together so that the policy is called once
+    per step for all of them. Rows are indices ``0 .. len - 1``; ``rows`` arguments are
+    integer arrays. :class:`~xar_pipeline.envs.keydoor_batch.KeyDoorBatch` steps the key/door
+    room's rows as arrays; :class:`EnvRollouts` steps any env with ``state`` and
+    ``set_state`` one by one."""
+
+    max_steps: int
+
+    def __len__(self) -> int: ...
+
+    def begin(self, rows: np.ndarray, seeds: Sequence[int], layouts: Sequence) -> None:
+        """Reset each of ``rows`` with its seed, into its layout."""
+
+    def place(self, rows: np.ndarray, seeds: Sequence[int], state: State, step_count: int
+              ) -> None:
+        """Reset ``rows`` with their seeds, then put them in ``state`` ``step_count`` steps
+        into the episode."""
+
+    def states_of(self, rows: np.ndarray) -> list[State]: ...
+
+    def observe(self, rows: np.ndarray) -> np.ndarray: ...
+
+    def step(self, rows: np.ndarray, actions: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each row's action: ``(reward, terminated, truncated)`` over ``rows``."""
+
+    def wait(self, rows: np.ndarray) -> np.ndarray:
+        """Spend a step of each row in place; whether its episode is truncated there."""
+
+
+class EnvRollouts:
+    """:class:`Rollouts` over a list of gymnasium envs that offer ``state``, ``set_state``,
+    ``observe`` and ``step_count`` (a MiniGrid task, the key/door env), stepped one by one."""
+
+    def __init__(self, envs: Sequence[gym.Env]):
+        self.envs = list(envs)
+        self.max_steps = self.envs[0].max_steps
+        self._obs: list[np.ndarray | None] = [None] * len(self.envs)
+
+    def __len__(self) -> int:
+        return len(self.envs)
+
+    def begin(self, rows, seeds, layouts) -> None:
+        for i, seed, layout in zip(rows, seeds, layouts):
+            self._obs[i] = self.envs[i].reset(seed=int(seed), options={"layout": layout})[0]
+
+    def place(self, rows, seeds, state, step_count) -> None:
+        for i, seed in zip(rows, seeds):
+            env = self.envs[i]
+            env.reset(seed=int(seed))
+            env.set_state(state)
+            env.step_count = step_count
+            self._obs[i] = env.observe(state)
+
+    def states_of(self, rows) -> list[State]:
+        return [self.envs[i].state for i in rows]
+
+    def observe(self, rows) -> np.ndarray:
+        return np.stack([self._obs[i] for i in rows])
+
+    def step(self, rows, actions):
+        reward, terminated, truncated = (np.zeros(len(rows)), np.zeros(len(rows), dtype=bool),
+                                         np.zeros(len(rows), dtype=bool))
+        for k, (i, action) in enumerate(zip(rows, actions)):
+            self._obs[i], reward[k], terminated[k], truncated[k], _ = self.envs[i].step(
+                int(action))
+        return reward, terminated, truncated
+
+    def wait(self, rows) -> np.ndarray:
+        for i in rows:
+            self.envs[i].step_count += 1
+        return np.array([self.envs[i].step_count >= self.max_steps for i in rows], dtype=bool)
 
 
 def choose_action(policy: Policy, observation: np.ndarray, rng: np.random.Generator | None) -> int:
@@ -33,7 +108,7 @@ def pick_actions(probs: np.ndarray, draws: np.ndarray | None) -> np.ndarray:
 
 def evaluate_policy(
     policy: Policy,
-    make_env: Callable[[], gym.Env],
+    make_rollouts: Callable[[int], Rollouts],
     layouts: Sequence,
     n_episodes: int,
     seed: int,
@@ -44,35 +119,32 @@ def evaluate_policy(
 
     With ``deterministic`` the policy takes its most probable action, as SB3's
     ``evaluate_policy`` does; otherwise it samples, as it did while learning. Up to ``batch``
-    episodes run side by side so that the policy is called once per step for all of them;
-    each episode's layout and seed are fixed by its index, so the result does not depend on
-    ``batch``.
+    episodes run side by side (``make_rollouts(n)``: :class:`Rollouts` of ``n`` rows) so that
+    the policy is called once per step for all of them; each episode's layout and seed are
+    fixed by its index, so the result does not depend on ``batch``.
     """
     episode_seeds = np.random.default_rng(seed).integers(2**31, size=n_episodes)
     # One generator per episode, so that sampled actions do not depend on the batching.
     action_rngs = [np.random.default_rng(s) for s in episode_seeds]
-    envs = [make_env() for _ in range(min(batch, n_episodes))]
+    rollouts = make_rollouts(min(batch, n_episodes))
     successes, returns = 0, []
-    for first in range(0, n_episodes, len(envs)):
-        episodes = range(first, min(first + len(envs), n_episodes))
-        obs = [env.reset(seed=int(episode_seeds[i]), options={"layout": layouts[i % len(layouts)]})
-               [0] for env, i in zip(envs, episodes)]
-        running = list(range(len(episodes)))
-        totals = [0.0] * len(episodes)
-        while running:
+    for first in range(0, n_episodes, len(rollouts)):
+        episodes = range(first, min(first + len(rollouts), n_episodes))
+        rows = np.arange(len(episodes))
+        rollouts.begin(rows, [int(episode_seeds[i]) for i in episodes],
+                       [layouts[i % len(layouts)] for i in episodes])
+        totals = np.zeros(len(episodes))
+        running = rows
+        while len(running):
             draws = None if deterministic else np.array(
                 [action_rngs[first + j].random() for j in running])
-            actions = choose_actions(policy, np.stack([obs[j] for j in running]), draws)
-            still_running = []
-            for j, action in zip(running, actions):
-                obs[j], reward, terminated, truncated, _ = envs[j].step(int(action))
-                totals[j] += float(reward)
-                if terminated and reward > 0:  # MiniGrid's lava also ends an episode, with 0
-                    successes += 1
-                if not (terminated or truncated):
-                    still_running.append(j)
-            running = still_running
-        returns.extend(totals)
+            actions = choose_actions(policy, rollouts.observe(running), draws)
+            reward, terminated, truncated = rollouts.step(running, actions)
+            totals[running] += reward
+            # MiniGrid's lava also ends an episode, with no reward
+            successes += int((terminated & (reward > 0)).sum())
+            running = running[~(terminated | truncated)]
+        returns.extend(totals.tolist())
     return EvaluationResult(success_rate=successes / n_episodes,
                             mean_return=float(np.mean(returns)), n_episodes=n_episodes,
                             n_layouts=min(len(layouts), n_episodes))

@@ -9,19 +9,20 @@ from typing import Callable
 import gymnasium as gym
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from xar_pipeline._files import write_atomic
 from xar_pipeline.agents.ppo_config import PPOConfig
 from xar_pipeline.agents.sb3 import ActorCriticAgent, PolicyZip, custom_objects, reason
 from xar_pipeline.errors import RunFolderError
+from xar_pipeline.world_model.record import Experience, ExperienceRecorder, merge_experience
 
 
 class PPOAgent(ActorCriticAgent):
     """A trained (or training) SB3 PPO model seen through the ``Policy`` protocol."""
 
     @classmethod
-    def create(cls, env: DummyVecEnv, config: PPOConfig, seed: int) -> "PPOAgent":
+    def create(cls, env: VecEnv, config: PPOConfig, seed: int) -> "PPOAgent":
         model = PPO(
             "MlpPolicy", env, n_steps=config.n_steps, batch_size=config.batch_size,
             n_epochs=config.n_epochs, learning_rate=_schedule(config), gamma=config.gamma,
@@ -71,11 +72,16 @@ class PPOAgent(ActorCriticAgent):
                                  "again") from None
 
 
-def make_vec_env(make_env: Callable[[int], gym.Env], n_envs: int, seed: int) -> DummyVecEnv:
-    """``n_envs`` copies in one process: the key/door step is far cheaper than a process hop."""
-    vec = DummyVecEnv([lambda i=i: make_env(i) for i in range(n_envs)])
-    vec.seed(seed)
-    return vec
+class RecordedVecEnv(DummyVecEnv):
+    """``n_envs`` copies of an env in one process (a MiniGrid step is far cheaper than a
+    process hop), each counting its transitions; :attr:`experience` merges them."""
+
+    def __init__(self, make_env: Callable[[], gym.Env], n_envs: int):
+        super().__init__([lambda: ExperienceRecorder(make_env()) for _ in range(n_envs)])
+
+    @property
+    def experience(self) -> Experience:
+        return merge_experience(env.experience for env in self.envs)
 
 
 def _schedule(config: PPOConfig) -> float | Callable[[float], float]:

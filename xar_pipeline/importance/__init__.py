@@ -20,6 +20,7 @@ from typing import Callable, Protocol, Sequence
 
 import numpy as np
 
+from xar_pipeline.agents.evaluate import Rollouts
 from xar_pipeline.importance.ate import (
     MarkovChainModel,
     MonteCarloEstimate,
@@ -112,14 +113,14 @@ def explain_plan(
     rewards: RewardModel,
     config: ImportanceConfig,
     seed: int,
-    monte_carlo: tuple[Callable[[], object], Dynamics] | None = None,
+    monte_carlo: tuple[Callable[[int], Rollouts], Dynamics] | None = None,
 ) -> list[Scene]:
     """The scenes of ``plan`` (its first state is the query state, at episode step 0).
 
     ``world_model`` is the model the exact importance is computed on, by both measures
     (``importance_policy``, ``importance_replan``; ``config.measure`` picks the one that
     marks a scene important); a seeded sample of its states is SHAP's background.
-    ``monte_carlo`` = (make_env, dynamics) adds rollout estimates of the policy measure, with
+    ``monte_carlo`` = (make_rollouts, dynamics) adds rollout estimates of the policy measure, with
     95% intervals.
     """
     rng = np.random.default_rng(seed)
@@ -133,8 +134,8 @@ def explain_plan(
     exact = _ExactImportance.at(model, probs, states[0], rewards)
     rollouts = None
     if monte_carlo is not None and config.monte_carlo_rollouts:
-        make_env, dynamics = monte_carlo
-        rollouts = _RolloutImportance.at(make_env, dynamics, policy, states[0],
+        make_rollouts, dynamics = monte_carlo
+        rollouts = _RolloutImportance.at(make_rollouts, dynamics, policy, states[0],
                                          config.monte_carlo_rollouts, rng)
     scenes = []
     for t, transition in enumerate(plan):
@@ -206,7 +207,7 @@ class _RolloutImportance:
     """Eq. C.3 by rollouts in the real env from the query state: the policy's return, drawn
     once, against a fresh draw with a concept blocked, each seeded from the plan's ``rng``."""
 
-    make_env: Callable[[], object]
+    make_rollouts: Callable[[int], Rollouts]
     dynamics: Dynamics
     policy: Policy
     start: State
@@ -214,16 +215,16 @@ class _RolloutImportance:
     allowed: MonteCarloEstimate
 
     @classmethod
-    def at(cls, make_env: Callable[[], object], dynamics: Dynamics, policy: Policy,
+    def at(cls, make_rollouts: Callable[[int], Rollouts], dynamics: Dynamics, policy: Policy,
            start: State, n_rollouts: int, rng: np.random.Generator) -> "_RolloutImportance":
-        allowed = monte_carlo_expected_reward(make_env, policy, dynamics, start, 1, n_rollouts,
-                                              int(rng.integers(2**31)))
-        return cls(make_env, dynamics, policy, start, n_rollouts, allowed)
+        allowed = monte_carlo_expected_reward(make_rollouts, policy, dynamics, start, 1,
+                                              n_rollouts, int(rng.integers(2**31)))
+        return cls(make_rollouts, dynamics, policy, start, n_rollouts, allowed)
 
     def of_blocking(self, realizes: Callable[[State, State], bool],
                     rng: np.random.Generator) -> MonteCarloCheck:
         """The importance with its 95% interval."""
-        blocked = monte_carlo_expected_reward(self.make_env, self.policy, self.dynamics,
+        blocked = monte_carlo_expected_reward(self.make_rollouts, self.policy, self.dynamics,
                                               self.start, 1, self.n_rollouts,
                                               int(rng.integers(2**31)), realizes)
         # independent samples: the half-widths add in quadrature

@@ -20,11 +20,11 @@ plan, searches randomly for ``depth`` steps before following its greedy policy a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
-from xar_pipeline.agents.evaluate import pick_actions
+from xar_pipeline.agents.evaluate import Rollouts, pick_actions
 from xar_pipeline.types import Policy, State, WorldModel
 from xar_pipeline.world_model.enumerate import Dynamics
 
@@ -162,7 +162,7 @@ class MonteCarloEstimate:
 
 
 def monte_carlo_expected_reward(
-    make_env: Callable[[], Any],
+    make_rollouts: Callable[[int], Rollouts],
     policy: Policy,
     dynamics: Dynamics,
     start: State,
@@ -176,37 +176,32 @@ def monte_carlo_expected_reward(
     with a 95% confidence interval: normal, or, when every rollout returned the same, as wide
     as the rule of three allows for returns in ``[0, reward_bound]``.
 
-    The env must offer ``set_state(state)``, ``observe(state)``, ``state`` and
-    ``step_count`` (the key/door env does); rollouts run side by side so that the policy is
+    ``make_rollouts(n)`` gives ``n`` episodes of the env side by side
+    (:class:`~xar_pipeline.agents.evaluate.Rollouts`): the rollouts are one batch, the policy
     called once per step for all of them. With ``realizes``, an action is blocked when the
     true dynamics say it would realize the concept, and the policy renormalized.
     """
     rng = np.random.default_rng(seed)
-    envs = _envs_at(make_env, n_rollouts, start, first_step, rng)
+    rollouts = make_rollouts(n_rollouts)
+    rows = np.arange(n_rollouts)
+    rollouts.place(rows, [int(rng.integers(2**31)) for _ in rows], start, first_step - 1)
     blocked = None if realizes is None else _blocked_in(dynamics, realizes)
     returns = np.zeros(n_rollouts)
-    running = list(range(n_rollouts))
-    while running:
-        states = [envs[i].state for i in running]
-        probs = policy.action_probs(np.stack([envs[i].observe(s) for i, s in zip(running, states)]))
+    running = rows
+    while len(running):
+        probs = policy.action_probs(rollouts.observe(running))
         if blocked is not None:
-            probs = restrict(probs, np.stack([blocked(s) for s in states]))
+            probs = restrict(probs, np.stack([blocked(s) for s in rollouts.states_of(running)]))
         stuck = probs.sum(axis=1) == 0  # every action blocked: the agent stays put
         actions = pick_actions(probs + stuck[:, None], rng.random(len(running)))
-        running = _step_rollouts(envs, running, actions, stuck, returns)
+        done = np.zeros(len(running), dtype=bool)
+        done[stuck] = rollouts.wait(running[stuck])
+        moving = ~stuck
+        reward, terminated, truncated = rollouts.step(running[moving], actions[moving])
+        returns[running[moving]] += reward
+        done[moving] = terminated | truncated
+        running = running[~done]
     return _confidence_interval(returns, reward_bound)
-
-
-def _envs_at(make_env: Callable[[], Any], n: int, start: State, first_step: int,
-             rng: np.random.Generator) -> list:
-    """``n`` envs, each reset with its own seed drawn from ``rng`` and then put in ``start``
-    at episode step ``first_step``."""
-    envs = [make_env() for _ in range(n)]
-    for env in envs:
-        env.reset(seed=int(rng.integers(2**31)))
-        env.set_state(start)
-        env.step_count = first_step - 1
-    return envs
 
 
 def _blocked_in(dynamics: Dynamics, realizes: Callable[[State, State], bool]
@@ -224,24 +219,6 @@ def _blocked_in(dynamics: Dynamics, realizes: Callable[[State, State], bool]
         return blocked_in[state]
 
     return blocked
-
-
-def _step_rollouts(envs: list, running: list[int], actions: np.ndarray, stuck: np.ndarray,
-                   returns: np.ndarray) -> list[int]:
-    """One step of each running rollout, its reward added to ``returns``; a stuck one spends
-    the step in place. Returns the rollouts still running."""
-    still = []
-    for i, action, is_stuck in zip(running, actions, stuck):
-        if is_stuck:
-            envs[i].step_count += 1
-            done = envs[i].step_count >= envs[i].max_steps
-        else:
-            _, reward, terminated, truncated, _ = envs[i].step(int(action))
-            returns[i] += reward
-            done = terminated or truncated
-        if not done:
-            still.append(i)
-    return still
 
 
 def _confidence_interval(returns: np.ndarray, reward_bound: float) -> MonteCarloEstimate:

@@ -3,10 +3,11 @@ training a run folder keeps (``policy.zip``, ``experience.npz``, ``training.json
 reuses; a policy is loaded as data (:meth:`PPOAgent.load`). The key/door and MiniGrid studies
 use these.
 
-A study's manifest says what its env is: ``manifest.make_env(layouts)`` an env that draws
-one of ``layouts`` at each reset (the key/door env, or a
-:class:`~xar_pipeline.envs.minigrid_world.MiniGridTask`), and ``manifest.spaces()`` its
-observation and action spaces; ``manifest.training`` is a
+A study's manifest says what its env is: ``manifest.make_vec_env(layouts, n)`` PPO's
+training env, ``n`` copies drawing one of ``layouts`` at each reset and recording every
+transition (the key/door room as arrays, or MiniGrid tasks), ``manifest.make_rollouts(layouts,
+n)`` episodes side by side for the checks, and ``manifest.spaces()`` its observation and
+action spaces; ``manifest.training`` is a
 :class:`~xar_pipeline.agents.ppo_config.PPOConfig` with ``eval_episodes``.
 
 With a manifest's ``policy:`` the agent was trained elsewhere: nothing is trained, the zip is
@@ -35,12 +36,7 @@ from xar_pipeline.agents.policy_file import policy_error, read_policy
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.run.folder import keep
 from xar_pipeline.run.seeds import Seeds
-from xar_pipeline.world_model import (
-    ExperienceRecorder,
-    load_experience,
-    merge_experience,
-    save_experience,
-)
+from xar_pipeline.world_model import load_experience, save_experience
 
 if TYPE_CHECKING:
     from xar_pipeline.agents.ppo import PPOAgent
@@ -203,15 +199,11 @@ def train(manifest, train_layouts: list, seed: int, check_seed: int):
     Returns the agent, the experience recorded in every env copy, and a log of the checks.
     """
     cfg = manifest.training
-    recorders: list[ExperienceRecorder] = []
+    from xar_pipeline.agents.ppo import PPOAgent  # torch: a run only
 
-    def make_recorded_env(_: int) -> ExperienceRecorder:
-        recorders.append(ExperienceRecorder(manifest.make_env(train_layouts)))
-        return recorders[-1]
-
-    from xar_pipeline.agents.ppo import PPOAgent, make_vec_env  # torch: a run only
-
-    agent = PPOAgent.create(make_vec_env(make_recorded_env, cfg.n_envs, seed), cfg, seed)
+    vec = manifest.make_vec_env(train_layouts, cfg.n_envs)  # it records every transition
+    vec.seed(seed)
+    agent = PPOAgent.create(vec, cfg, seed)
     checks, started, seconds_checking = [], time.perf_counter(), 0.0
 
     def on_step(timesteps: int) -> bool:
@@ -222,7 +214,7 @@ def train(manifest, train_layouts: list, seed: int, check_seed: int):
             return True
         check_started = time.perf_counter()
         # Greedy: a sampling policy reaches the goal long before it goes there directly.
-        check = evaluate_policy(agent, lambda: manifest.make_env(train_layouts),
+        check = evaluate_policy(agent, lambda n: manifest.make_rollouts(train_layouts, n),
                                 train_layouts, cfg.check_episodes, check_seed)
         seconds_checking += time.perf_counter() - check_started
         checks.append({"timesteps": timesteps, "success_rate": check.success_rate})
@@ -234,4 +226,4 @@ def train(manifest, train_layouts: list, seed: int, check_seed: int):
         agent.learn(cfg.total_timesteps, on_step)
     log = {"timesteps": agent.timesteps, "checks": checks,
            "seconds": time.perf_counter() - started, "seconds_checking": seconds_checking}
-    return agent, merge_experience(r.experience for r in recorders), log
+    return agent, vec.experience, log

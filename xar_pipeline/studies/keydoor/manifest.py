@@ -86,6 +86,18 @@ class Manifest(ManifestBase):
         return KeyDoorEnv(size=self.env.size, layouts=layouts, observation=self.env.observation,
                           max_steps=self.env.max_steps)
 
+    def make_rollouts(self, layouts: list[KeyDoorLayout], n: int):
+        """``n`` episodes of the env side by side, stepped as arrays (evaluation, Monte Carlo)."""
+        from xar_pipeline.envs.keydoor_batch import KeyDoorBatch  # SB3 and torch: a run only
+
+        return KeyDoorBatch(layouts, n, self.env.observation, self.env.max_steps)
+
+    def make_vec_env(self, layouts: list[KeyDoorLayout], n_envs: int):
+        """PPO's training env: ``n_envs`` copies stepped as arrays, recording experience."""
+        from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
+
+        return KeyDoorVecEnv(layouts, n_envs, self.env.observation, self.env.max_steps)
+
     def spaces(self):
         """The env's observation and action spaces (a policy from elsewhere must have them)."""
         return keydoor_spaces(self.env.size, self.env.observation)

@@ -148,7 +148,7 @@ def evaluate(manifest: Manifest, agent: PPOAgent, held_out: list[KeyDoorLayout],
     """The policy on layouts never trained on: as the agent acts (sampling, the paper's
     probabilistic policy, which every later stage uses) and greedily."""
     sampled, greedy = (
-        evaluate_policy(agent, lambda: manifest.make_env(held_out), held_out,
+        evaluate_policy(agent, lambda n: manifest.make_rollouts(held_out, n), held_out,
                         manifest.training.eval_episodes, seed, deterministic=deterministic)
         for deterministic in (False, True))
     return {"success_rate": sampled.success_rate, "mean_return": sampled.mean_return,
@@ -264,7 +264,8 @@ def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
     view = subjective_view(room, manifest.env.observation)
     return explain_plan(steps, agent, view, world_model, ACTION_NAMES,
                         scenario_rewards(make_room_env()), manifest.importance, seed,
-                        monte_carlo=(make_room_env, KeyDoorDynamics(room)))
+                        monte_carlo=(lambda n: manifest.make_rollouts([room], n),
+                                     KeyDoorDynamics(room)))
 
 
 def render_start(manifest: Manifest, layout: KeyDoorLayout, path: Path) -> Path:

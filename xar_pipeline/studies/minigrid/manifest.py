@@ -108,6 +108,18 @@ class MiniGridManifest(ManifestBase):
 
         return MiniGridTask(self.env.name, layouts, self.env.kwargs)
 
+    def make_rollouts(self, layouts: list, n: int):
+        """``n`` episodes of the env side by side (evaluation, Monte Carlo)."""
+        from xar_pipeline.agents.evaluate import EnvRollouts
+
+        return EnvRollouts([self.make_env(layouts) for _ in range(n)])
+
+    def make_vec_env(self, layouts: list, n_envs: int):
+        """PPO's training env: ``n_envs`` copies in one process, recording experience."""
+        from xar_pipeline.agents.ppo import RecordedVecEnv  # SB3 and torch: a run only
+
+        return RecordedVecEnv(lambda: self.make_env(layouts), n_envs)
+
     def spaces(self) -> tuple[spaces.Box, spaces.Discrete]:
         """The egocentric image MiniGrid's ``ImgObsWrapper`` gives, and the env's actions."""
         env = self.make_env([])

@@ -171,7 +171,7 @@ def success(manifest: MiniGridManifest, agent, layouts: list[MiniGridLayout], se
             ) -> dict:
     """Success and mean return on ``layouts``, sampling (as the agent acts) and greedily."""
     sampled, greedy = (
-        evaluate_policy(agent, lambda: manifest.make_env(layouts), layouts,
+        evaluate_policy(agent, lambda n: manifest.make_rollouts(layouts, n), layouts,
                         manifest.training.eval_episodes, seed, deterministic=deterministic)
         for deterministic in (False, True))
     return {"success_rate": sampled.success_rate, "mean_return": sampled.mean_return,
@@ -268,7 +268,8 @@ def scenario_scenes(manifest: MiniGridManifest, agent, room: MiniGridDynamics,
     rewards = RewardModel(edge_reward=lambda data: float(data["reward"] > 0),
                           time_weight=lambda t: goal_reward(t, horizon), horizon=horizon)
     return explain_plan(steps, agent, view, ideal, room.action_names, rewards,
-                        manifest.importance, seed, monte_carlo=(make_room_env, room))
+                        manifest.importance, seed,
+                        monte_carlo=(lambda n: manifest.make_rollouts([layout], n), room))
 
 
 def explain(scenario, room: MiniGridDynamics, view: EgocentricView, scenes: list[Scene],
