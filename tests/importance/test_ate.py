@@ -5,11 +5,11 @@ from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorEnv, KeyDoorView, 
 from xar_pipeline.envs.keydoor_batch import KeyDoorBatch
 from xar_pipeline.importance.ate import (
     MarkovChainModel,
+    RandomSearchBaseline,
     blocked_actions,
     concept_importance,
     exact_expected_reward,
     monte_carlo_expected_reward,
-    random_search_importance,
 )
 from xar_pipeline.importance.concepts import ActionConcept
 from xar_pipeline.types import Transition
@@ -55,10 +55,10 @@ def test_random_search_baseline_of_the_toy_mdp_by_hand():
     # Greedy (argmax, "a" on ties) from 0 reaches the goal at step 2: 1.
     # One uniform step first: to 1 or stay (1/2 each); then greedy: goal by step 3 either way
     # within horizon 3, so nothing is lost ...
-    assert random_search_importance(MODEL, POLICY, (0,), 3, lambda t: 1.0, 1) == pytest.approx(0)
+    baseline = RandomSearchBaseline.on(MODEL, POLICY)
+    assert baseline.importance((0,), 3, lambda t: 1.0, 1) == pytest.approx(0)
     # ... but within horizon 2, staying loses the goal: half of it is lost.
-    assert random_search_importance(MODEL, POLICY, (0,), 2, lambda t: 1.0, 1) == pytest.approx(
-        0.5)
+    assert baseline.importance((0,), 2, lambda t: 1.0, 1) == pytest.approx(0.5)
 
 
 def uniform_reward_by_stepping(layout, horizon):

@@ -98,6 +98,27 @@ def choose_actions(policy: Policy, observations: np.ndarray,
     return pick_actions(policy.action_probs(observations), draws)
 
 
+class RememberedPolicy:
+    """A policy whose action probabilities are computed once per distinct observation.
+
+    Rollouts from one state revisit a few states again and again: Monte Carlo estimates ask
+    a fixed policy the same question thousands of times. The answers are the policy's own
+    (computed in batches of the observations not seen yet)."""
+
+    def __init__(self, policy: Policy):
+        self.policy = policy
+        self._probs: dict[bytes, np.ndarray] = {}
+
+    def action_probs(self, observations: np.ndarray) -> np.ndarray:
+        observations = np.asarray(observations)
+        keys = [row.tobytes() for row in observations]
+        new = {key: i for i, key in enumerate(keys) if key not in self._probs}
+        if new:
+            probs = self.policy.action_probs(observations[list(new.values())])
+            self._probs.update(zip(new, probs))
+        return np.stack([self._probs[key] for key in keys])
+
+
 def pick_actions(probs: np.ndarray, draws: np.ndarray | None) -> np.ndarray:
     """Row-wise argmax of ``probs``, or with uniform ``draws`` a sample from each row."""
     if draws is None:

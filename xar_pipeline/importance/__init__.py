@@ -20,15 +20,14 @@ from typing import Callable, Protocol, Sequence
 
 import numpy as np
 
-from xar_pipeline.agents.evaluate import Rollouts
+from xar_pipeline.agents.evaluate import RememberedPolicy, Rollouts
 from xar_pipeline.importance.ate import (
     MarkovChainModel,
-    MonteCarloEstimate,
+    RandomSearchBaseline,
     blocked_actions,
     concept_importance,
     exact_expected_reward,
-    monte_carlo_expected_reward,
-    random_search_importance,
+    monte_carlo_expected_rewards,
 )
 from xar_pipeline.importance.concepts import ActionConcept, action_concept, shap_importance
 from xar_pipeline.importance.replan import (
@@ -132,32 +131,29 @@ def explain_plan(
     magnitudes = step_feature_importance(policy, view, features, actions, model_features,
                                          config.background, rng)
     exact = _ExactImportance.at(model, probs, states[0], rewards)
-    rollouts = None
+    random_search = RandomSearchBaseline.on(model, probs)
+    concepts = [action_concept(features[t], features[t + 1], *magnitudes[t], view.feature_names,
+                               config.alpha, view.name, view.feature_groups, view.objects)
+                for t in range(len(plan))]
+    checks: list[MonteCarloCheck | None] = [None] * len(plan)
     if monte_carlo is not None and config.monte_carlo_rollouts:
-        make_rollouts, dynamics = monte_carlo
-        rollouts = _RolloutImportance.at(make_rollouts, dynamics, policy, states[0],
-                                         config.monte_carlo_rollouts, rng)
+        checks = _rollout_checks(*monte_carlo, policy, states[0], config.monte_carlo_rollouts,
+                                 concepts, view, rng)
     scenes = []
-    for t, transition in enumerate(plan):
-        concept = action_concept(features[t], features[t + 1], *magnitudes[t],
-                                 view.feature_names, config.alpha, view.name,
-                                 view.feature_groups, view.objects)
+    for t, (transition, concept) in enumerate(zip(plan, concepts)):
         measured = exact.of_blocking(blocked_actions(
             model, *concept.endpoints(model_features, view.feature_names)))
         importance = measured[config.measure]
-        baseline = random_search_importance(model, probs, transition.state,
-                                            rewards.horizon - t, rewards.time_weight,
-                                            config.baseline_depth, first_step=t + 1)
-        estimate = None
-        if rollouts is not None and concept.changes:
-            estimate = rollouts.of_blocking(concept_realizer(concept, view), rng)
+        baseline = random_search.importance(transition.state, rewards.horizon - t,
+                                            rewards.time_weight, config.baseline_depth,
+                                            first_step=t + 1)
         scenes.append(Scene(step=t + 1, transition=transition, concept=concept,
                             importance=importance,
                             important=importance > config.threshold * exact.best,
                             baseline_importance=baseline,
                             importance_policy=measured["policy"],
                             importance_replan=measured["replan"], measure=config.measure,
-                            best_reward=exact.best, monte_carlo=estimate))
+                            best_reward=exact.best, monte_carlo=checks[t]))
     return scenes
 
 
@@ -202,35 +198,27 @@ class _ExactImportance:
                                             blocked, best_reward=self.best)}
 
 
-@dataclass(frozen=True)
-class _RolloutImportance:
-    """Eq. C.3 by rollouts in the real env from the query state: the policy's return, drawn
-    once, against a fresh draw with a concept blocked, each seeded from the plan's ``rng``."""
-
-    make_rollouts: Callable[[int], Rollouts]
-    dynamics: Dynamics
-    policy: Policy
-    start: State
-    n_rollouts: int
-    allowed: MonteCarloEstimate
-
-    @classmethod
-    def at(cls, make_rollouts: Callable[[int], Rollouts], dynamics: Dynamics, policy: Policy,
-           start: State, n_rollouts: int, rng: np.random.Generator) -> "_RolloutImportance":
-        allowed = monte_carlo_expected_reward(make_rollouts, policy, dynamics, start, 1,
-                                              n_rollouts, int(rng.integers(2**31)))
-        return cls(make_rollouts, dynamics, policy, start, n_rollouts, allowed)
-
-    def of_blocking(self, realizes: Callable[[State, State], bool],
-                    rng: np.random.Generator) -> MonteCarloCheck:
-        """The importance with its 95% interval."""
-        blocked = monte_carlo_expected_reward(self.make_rollouts, self.policy, self.dynamics,
-                                              self.start, 1, self.n_rollouts,
-                                              int(rng.integers(2**31)), realizes)
+def _rollout_checks(make_rollouts: Callable[[int], Rollouts], dynamics: Dynamics,
+                    policy: Policy, start: State, n_rollouts: int,
+                    concepts: Sequence[ActionConcept], view: SubjectiveView,
+                    rng: np.random.Generator) -> list[MonteCarloCheck | None]:
+    """Eq. C.3 by rollouts in the real env from the query state, with its 95% interval, for
+    each concept that changes something (None for the others): the policy's return, drawn
+    once, against a fresh draw with the concept blocked. Every estimate's rollouts run in one
+    batch; each is seeded from ``rng``, in the order of the plan's steps."""
+    checked = [t for t, concept in enumerate(concepts) if concept.changes]
+    seeds = [int(rng.integers(2**31)) for _ in range(1 + len(checked))]
+    estimates = [(seeds[0], None)] + [(seed, concept_realizer(concepts[t], view))
+                                      for seed, t in zip(seeds[1:], checked)]
+    allowed, *blocked = monte_carlo_expected_rewards(
+        make_rollouts, RememberedPolicy(policy), dynamics, start, 1, n_rollouts, estimates)
+    checks: list[MonteCarloCheck | None] = [None] * len(concepts)
+    for t, without in zip(checked, blocked):
         # independent samples: the half-widths add in quadrature
-        half = np.hypot(self.allowed.high - self.allowed.mean, blocked.high - blocked.mean)
-        diff = self.allowed.mean - blocked.mean
-        return MonteCarloCheck(diff, diff - half, diff + half, self.n_rollouts)
+        half = np.hypot(allowed.high - allowed.mean, without.high - without.mean)
+        diff = allowed.mean - without.mean
+        checks[t] = MonteCarloCheck(diff, diff - half, diff + half, n_rollouts)
+    return checks
 
 
 def step_feature_importance(policy: Policy, view: SubjectiveView, features: np.ndarray,

@@ -13,14 +13,14 @@ agent stays where it is). Two estimators of the same quantity:
   confidence interval.
 
 And the 2021 baseline (Sakai et al., *Adv. Robot.* 35(17), the paper's ref. [6]):
-:func:`random_search_importance`, the loss of expected reward when the agent, at a step of its
+:class:`RandomSearchBaseline`, the loss of expected reward when the agent, at a step of its
 plan, searches randomly for ``depth`` steps before following its greedy policy again.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -92,7 +92,6 @@ def exact_expected_reward(
     time_weight: Callable[[int], float],
     first_step: int = 1,
     blocked: np.ndarray | None = None,
-    lead_in: tuple[np.ndarray, int] | None = None,
 ) -> float:
     """E[r] over ``horizon`` steps from ``start``, propagating the state distribution.
 
@@ -107,27 +106,42 @@ def exact_expected_reward(
         The episode step number of the first step taken from ``start``.
     blocked
         Actions removed from the policy (``do(allow(CA) = 0)``).
-    lead_in
-        ``(probs, k)``: follow ``probs`` for the first ``k`` steps instead (the random search
-        of the 2021 baseline).
     """
-    n = len(model.states)
-    transition, reward = _chain(model, restrict(policy_probs, blocked))
-    if lead_in is not None:
-        lead_transition, lead_reward = _chain(model, lead_in[0])
-    p = np.zeros(n)
-    p[model.index[start]] = 1.0
-    total = 0.0
-    for k in range(horizon):
-        if lead_in is not None and k < lead_in[1]:
-            step_transition, step_reward = lead_transition, lead_reward
-        else:
-            step_transition, step_reward = transition, reward
-        total += time_weight(first_step + k) * float(p @ step_reward)
-        p = step_transition @ p
-        if p.sum() < NEGLIGIBLE_MASS:
-            break
-    return total
+    chain = PolicyChain.of(model, restrict(policy_probs, blocked))
+    return chain.expected_reward(start, horizon, time_weight, first_step)
+
+
+@dataclass(frozen=True)
+class PolicyChain:
+    """The Markov chain of a policy on a :class:`MarkovChainModel`: ``transition``, the
+    sparse matrix of moves between non-terminal states (mass reaching a terminal state
+    leaves), transposed so that one step of the distribution is one product; ``reward``, each
+    state's expected reward of one step. Built once, stepped from any state."""
+
+    model: MarkovChainModel
+    transition: Any
+    reward: np.ndarray
+
+    @classmethod
+    def of(cls, model: MarkovChainModel, probs: np.ndarray) -> "PolicyChain":
+        return cls(model, *_chain(model, probs))
+
+    def expected_reward(self, start: State, horizon: int, time_weight: Callable[[int], float],
+                        first_step: int = 1, lead_in: tuple["PolicyChain", int] | None = None
+                        ) -> float:
+        """E[r] over ``horizon`` steps from ``start`` (see :func:`exact_expected_reward`);
+        ``lead_in`` = ``(chain, k)`` follows that chain for the first ``k`` steps instead (the
+        random search of the 2021 baseline)."""
+        p = np.zeros(len(self.model.states))
+        p[self.model.index[start]] = 1.0
+        total = 0.0
+        for k in range(horizon):
+            chain = lead_in[0] if lead_in is not None and k < lead_in[1] else self
+            total += time_weight(first_step + k) * float(p @ chain.reward)
+            p = chain.transition @ p
+            if p.sum() < NEGLIGIBLE_MASS:
+                break
+        return total
 
 
 def _chain(model: MarkovChainModel, probs: np.ndarray):
@@ -177,23 +191,52 @@ def monte_carlo_expected_reward(
     as the rule of three allows for returns in ``[0, reward_bound]``.
 
     ``make_rollouts(n)`` gives ``n`` episodes of the env side by side
-    (:class:`~xar_pipeline.agents.evaluate.Rollouts`): the rollouts are one batch, the policy
-    called once per step for all of them. With ``realizes``, an action is blocked when the
-    true dynamics say it would realize the concept, and the policy renormalized.
+    (:class:`~xar_pipeline.agents.evaluate.Rollouts`). With ``realizes``, an action is
+    blocked when the true dynamics say it would realize the concept, and the policy
+    renormalized. :func:`monte_carlo_expected_rewards` runs several such estimates at once.
     """
-    rng = np.random.default_rng(seed)
-    rollouts = make_rollouts(n_rollouts)
-    rows = np.arange(n_rollouts)
-    rollouts.place(rows, [int(rng.integers(2**31)) for _ in rows], start, first_step - 1)
-    blocked = None if realizes is None else _blocked_in(dynamics, realizes)
-    returns = np.zeros(n_rollouts)
-    running = rows
+    return monte_carlo_expected_rewards(make_rollouts, policy, dynamics, start, first_step,
+                                        n_rollouts, [(seed, realizes)], reward_bound)[0]
+
+
+def monte_carlo_expected_rewards(
+    make_rollouts: Callable[[int], Rollouts],
+    policy: Policy,
+    dynamics: Dynamics,
+    start: State,
+    first_step: int,
+    n_rollouts: int,
+    estimates: Sequence[tuple[int, Callable[[State, State], bool] | None]],
+    reward_bound: float = 1.0,
+) -> list[MonteCarloEstimate]:
+    """One :func:`monte_carlo_expected_reward` for each ``(seed, realizes)`` of
+    ``estimates``, all their rollouts in one batch: the policy is called once per time step
+    for every rollout of every estimate. Each estimate draws from its own seed, so it is the
+    estimate it would be alone."""
+    rngs = [np.random.default_rng(seed) for seed, _ in estimates]
+    blockers = [None if realizes is None else _blocked_in(dynamics, realizes)
+                for _, realizes in estimates]
+    rollouts = make_rollouts(len(estimates) * n_rollouts)
+    for e, rng in enumerate(rngs):  # estimate e's rollouts are rows e * n_rollouts onwards
+        rows = np.arange(e * n_rollouts, (e + 1) * n_rollouts)
+        rollouts.place(rows, [int(rng.integers(2**31)) for _ in rows], start, first_step - 1)
+    returns = np.zeros(len(rollouts))
+    running = np.arange(len(rollouts))
     while len(running):
         probs = policy.action_probs(rollouts.observe(running))
-        if blocked is not None:
-            probs = restrict(probs, np.stack([blocked(s) for s in rollouts.states_of(running)]))
+        states = rollouts.states_of(running) if any(blockers) else None
+        draws = np.empty(len(running))
+        # running stays sorted: each estimate's running rows are one slice of it
+        bounds = np.searchsorted(running, np.arange(len(estimates) + 1) * n_rollouts)
+        for e, (low, high) in enumerate(zip(bounds, bounds[1:])):
+            if low == high:
+                continue
+            if blockers[e] is not None:
+                probs[low:high] = restrict(probs[low:high],
+                                           np.stack([blockers[e](s) for s in states[low:high]]))
+            draws[low:high] = rngs[e].random(high - low)
         stuck = probs.sum(axis=1) == 0  # every action blocked: the agent stays put
-        actions = pick_actions(probs + stuck[:, None], rng.random(len(running)))
+        actions = pick_actions(probs + stuck[:, None], draws)
         done = np.zeros(len(running), dtype=bool)
         done[stuck] = rollouts.wait(running[stuck])
         moving = ~stuck
@@ -201,7 +244,8 @@ def monte_carlo_expected_reward(
         returns[running[moving]] += reward
         done[moving] = terminated | truncated
         running = running[~done]
-    return _confidence_interval(returns, reward_bound)
+    return [_confidence_interval(returns[e * n_rollouts:(e + 1) * n_rollouts], reward_bound)
+            for e in range(len(estimates))]
 
 
 def _blocked_in(dynamics: Dynamics, realizes: Callable[[State, State], bool]
@@ -253,22 +297,26 @@ def concept_importance(
                                                   time_weight, first_step, blocked)
 
 
-def random_search_importance(
-    model: MarkovChainModel,
-    policy_probs: np.ndarray,
-    state: State,
-    horizon: int,
-    time_weight: Callable[[int], float],
-    depth: int,
-    first_step: int = 1,
-) -> float:
-    """The 2021 baseline: how much expected reward the greedy plan loses at ``state`` when the
-    agent instead searches at random (uniform actions) for ``depth`` steps, then follows
-    its greedy policy again."""
-    greedy = np.zeros_like(policy_probs)
-    greedy[np.arange(len(greedy)), policy_probs.argmax(axis=1)] = 1.0
-    uniform = np.full_like(policy_probs, 1.0 / policy_probs.shape[1])
-    follow = exact_expected_reward(model, greedy, state, horizon, time_weight, first_step)
-    search = exact_expected_reward(model, greedy, state, horizon, time_weight, first_step,
-                                   lead_in=(uniform, depth))
-    return follow - search
+@dataclass(frozen=True)
+class RandomSearchBaseline:
+    """The 2021 baseline on one model: how much expected reward the greedy plan loses at a
+    state when the agent instead searches at random (uniform actions) for ``depth`` steps,
+    then follows its greedy policy again. The two chains are built once for every step of a
+    plan."""
+
+    greedy: PolicyChain
+    uniform: PolicyChain
+
+    @classmethod
+    def on(cls, model: MarkovChainModel, policy_probs: np.ndarray) -> "RandomSearchBaseline":
+        greedy = np.zeros_like(policy_probs)
+        greedy[np.arange(len(greedy)), policy_probs.argmax(axis=1)] = 1.0
+        uniform = np.full_like(policy_probs, 1.0 / policy_probs.shape[1])
+        return cls(PolicyChain.of(model, greedy), PolicyChain.of(model, uniform))
+
+    def importance(self, state: State, horizon: int, time_weight: Callable[[int], float],
+                   depth: int, first_step: int = 1) -> float:
+        follow = self.greedy.expected_reward(state, horizon, time_weight, first_step)
+        search = self.greedy.expected_reward(state, horizon, time_weight, first_step,
+                                             lead_in=(self.uniform, depth))
+        return follow - search

@@ -1,0 +1,82 @@
+"""PPO's training steps per second on the paper's room, for settings side by side in one
+process: the env (a DummyVecEnv of KeyDoorEnv copies, as xar trained before issue 16, or the
+batched KeyDoorVecEnv), the number of env copies, the rollout and minibatch sizes, and torch's
+thread count. No checks: the figure is the learning loop alone.
+
+    .venv/bin/python benchmarks/ppo_throughput.py [--steps 100000] [--manifest experiments/paper.yaml]
+
+Each line is one setting; ``x`` is its speed over the first line's (the configuration of
+xar before issue 16), measured minutes apart on the same machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+import torch
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from machine_unit import unit_seconds
+
+from xar_pipeline.agents import PPOAgent
+from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
+from xar_pipeline.run import load_manifest
+from xar_pipeline.studies.keydoor.training import split_layouts
+
+#: (label, env kind, PPO settings, torch threads); the first is xar's before issue 16
+SETTINGS = [
+    ("before: DummyVecEnv, 8 envs x 128, batch 256", "dummy",
+     dict(n_envs=8, n_steps=128, batch_size=256), 1),
+    ("batched env, 8 envs x 128, batch 256", "batched",
+     dict(n_envs=8, n_steps=128, batch_size=256), 1),
+    ("batched env, 32 envs x 64, batch 512", "batched",
+     dict(n_envs=32, n_steps=64, batch_size=512), 1),
+    ("batched env, 32 envs x 64, batch 1024", "batched",
+     dict(n_envs=32, n_steps=64, batch_size=1024), 1),
+    ("batched env, 64 envs x 64, batch 1024", "batched",
+     dict(n_envs=64, n_steps=64, batch_size=1024), 1),
+    ("batched env, 64 envs x 64, batch 1024, 2 threads", "batched",
+     dict(n_envs=64, n_steps=64, batch_size=1024), 2),
+]
+
+
+def steps_per_second(manifest, layouts, kind: str, settings: dict, threads: int,
+                     steps: int) -> float:
+    cfg = dataclasses.replace(manifest.training, **settings)
+    if kind == "dummy":
+        vec = DummyVecEnv([lambda: manifest.make_env(layouts) for _ in range(cfg.n_envs)])
+    else:
+        vec = KeyDoorVecEnv(layouts, cfg.n_envs, manifest.env.observation)
+    vec.seed(0)
+    agent = PPOAgent.create(vec, cfg, seed=0)
+    torch.set_num_threads(threads)
+    started = time.perf_counter()
+    agent.learn(steps)
+    seconds = time.perf_counter() - started
+    torch.set_num_threads(1)
+    return agent.timesteps / seconds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--manifest", default="experiments/paper.yaml")
+    parser.add_argument("--steps", type=int, default=100_000)
+    args = parser.parse_args()
+    manifest = load_manifest(args.manifest)
+    rooms = {manifest.layout(s).room.layout_id: manifest.layout(s).room
+             for s in manifest.scenarios}
+    layouts, _ = split_layouts(manifest, rooms, manifest.seed)
+    first = None
+    for label, kind, settings, threads in SETTINGS:
+        rate = steps_per_second(manifest, layouts, kind, settings, threads, args.steps)
+        first = first or rate
+        print(f"{label:<52} {rate:8.0f} steps/s  x{rate / first:.2f}", flush=True)
+    unit = unit_seconds()
+    print(f"unit: {unit:.1f} s (100,000 random DoorKey-8x8 steps); the first setting runs "
+          f"{first * unit:,.0f} steps a unit")
+
+
+if __name__ == "__main__":
+    main()
