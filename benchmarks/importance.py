@@ -72,7 +72,7 @@ def main() -> None:
     for n in args.rollouts:
         started = time.perf_counter()
         errors, widths = [], []
-        make = lambda: manifest.make_env([room])  # noqa: E731
+        make = lambda n: manifest.make_rollouts([room], n)  # noqa: E731
         allowed = monte_carlo_expected_reward(make, agent, dynamics, start, 1, n, 1)
         for concept, value in zip(concepts, exact):
             blocked = monte_carlo_expected_reward(make, agent, dynamics, start, 1, n, 2,
