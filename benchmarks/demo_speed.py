@@ -32,6 +32,12 @@ def main(argv: list[str]) -> None:
     for stage, seconds in result.results["timings"].items():
         print(f"  {stage:<14} {seconds:7.1f} s  {seconds / unit:5.2f} units  "
               f"{seconds / total:5.1%}")
+    policy = result.results.get("policy", {})
+    if "checks" in policy:
+        steps, seconds = policy["timesteps"], result.results["timings"]["train"]
+        print(f"PPO: {steps:,} steps in {seconds:.1f} s ({steps / seconds:,.0f} steps/s with "
+              f"its checks); held-out success {policy['success_rate']:.1%} sampling, "
+              f"{policy['greedy']['success_rate']:.1%} greedy")
 
 
 if __name__ == "__main__":

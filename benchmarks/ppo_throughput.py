@@ -27,18 +27,16 @@ from xar_pipeline.studies.keydoor.training import split_layouts
 
 #: (label, env kind, PPO settings, torch threads); the first is xar's before issue 16
 SETTINGS = [
-    ("before: DummyVecEnv, 8 envs x 128, batch 256", "dummy",
-     dict(n_envs=8, n_steps=128, batch_size=256), 1),
-    ("batched env, 8 envs x 128, batch 256", "batched",
-     dict(n_envs=8, n_steps=128, batch_size=256), 1),
-    ("batched env, 32 envs x 64, batch 512", "batched",
-     dict(n_envs=32, n_steps=64, batch_size=512), 1),
-    ("batched env, 32 envs x 64, batch 1024", "batched",
-     dict(n_envs=32, n_steps=64, batch_size=1024), 1),
-    ("batched env, 64 envs x 64, batch 1024", "batched",
-     dict(n_envs=64, n_steps=64, batch_size=1024), 1),
-    ("batched env, 64 envs x 64, batch 1024, 2 threads", "batched",
-     dict(n_envs=64, n_steps=64, batch_size=1024), 2),
+    ("before: DummyVecEnv, 8 envs x 128, batch 256, 4 epochs", "dummy",
+     dict(n_envs=8, n_steps=128, batch_size=256, n_epochs=4), 1),
+    ("batched env, 8 envs x 128, batch 256, 4 epochs", "batched",
+     dict(n_envs=8, n_steps=128, batch_size=256, n_epochs=4), 1),
+    ("batched env, 64 envs x 64, batch 1024, 4 epochs", "batched",
+     dict(n_envs=64, n_steps=64, batch_size=1024, n_epochs=4), 1),
+    ("now: batched env, 64 envs x 64, batch 1024, 8 epochs", "batched",
+     dict(n_envs=64, n_steps=64, batch_size=1024, n_epochs=8), 1),
+    ("now, with 2 torch threads", "batched",
+     dict(n_envs=64, n_steps=64, batch_size=1024, n_epochs=8), 2),
 ]
 
 

@@ -10,8 +10,14 @@ env:
 training:
   total_timesteps: 600000
   stop_at_success: 0.98
-  n_envs: 16                # twice the default: the reward is sparse, and 16 episodes per
-                            # update found it early for every fresh training seed tried
+  n_envs: 16                # the reward is sparse, and 16 episodes per update found it
+                            # early for every fresh training seed tried
+  # PPO's settings before the key/door room's defaults changed (issue 16): measured on this
+  # env; the new defaults are not yet
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 4
+  learning_rate: 0.001
 scenarios:
   - id: seed-0              # the key at B; the user believes it lies at A
     env_seed: 0

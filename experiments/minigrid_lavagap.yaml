@@ -10,6 +10,13 @@ env:
 training:
   total_timesteps: 200000
   stop_at_success: 0.98
+  # PPO's settings before the key/door room's defaults changed (issue 16): measured on this
+  # env; the new defaults are not yet
+  n_envs: 8
+  n_steps: 128
+  batch_size: 256
+  n_epochs: 4
+  learning_rate: 0.001
 scenarios:
   - id: seed-0              # the gap at (4, 4); the goal at (5, 5)
     env_seed: 0

@@ -14,7 +14,7 @@ training:
   total_timesteps: 800000
   stop_at_success: 0.98
   net_arch: [128, 128]
-  learning_rate: 0.001
+  learning_rate: 0.003
   ent_coef: 0.03
   eval_episodes: 300
 scenarios:

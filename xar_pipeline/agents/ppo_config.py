@@ -12,18 +12,25 @@ MAX_PARAMETERS = 20_000_000
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """Training budget and PPO hyperparameters (SB3's names)."""
+    """Training budget and PPO hyperparameters (SB3's names).
+
+    The defaults are the key/door room's, swept with ``benchmarks/train_ppo.py`` over three
+    seeds and confirmed on three others (README, "Training speed"): 64 copies stepped as
+    arrays make a rollout of 4,096 steps, one policy call per 64 of them; a minibatch of
+    1,024 costs little more than one of 256, and 8 epochs at a learning rate of 3e-3 make up
+    for the fewer updates.
+    """
 
     total_timesteps: int = field(default=800_000, metadata={"min": 1})
     stop_at_success: float = field(default=0.98, metadata={"min": 0.0, "max": 1.0, "doc":
         "stop early once the greedy policy succeeds this often on training layouts"})
     check_every: int = field(default=40_960, metadata={"min": 1})
     check_episodes: int = field(default=200, metadata={"min": 1})
-    n_envs: int = field(default=8, metadata={"min": 1, "max": 256})
-    n_steps: int = field(default=128, metadata={"min": 2})
-    batch_size: int = field(default=256, metadata={"min": 2})
-    n_epochs: int = field(default=4, metadata={"min": 1})
-    learning_rate: float = field(default=1e-3, metadata={"min": 0.0})
+    n_envs: int = field(default=64, metadata={"min": 1, "max": 256})
+    n_steps: int = field(default=64, metadata={"min": 2})
+    batch_size: int = field(default=1024, metadata={"min": 2})
+    n_epochs: int = field(default=8, metadata={"min": 1})
+    learning_rate: float = field(default=3e-3, metadata={"min": 0.0})
     learning_rate_schedule: str = field(default="linear", metadata={"choices": (
         "constant", "linear")})  # linear: down to 0 at total_timesteps
     gamma: float = field(default=0.99, metadata={"min": 0.0, "max": 1.0})
