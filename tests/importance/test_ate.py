@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from xar_pipeline.agents.evaluate import EnvRollouts, RememberedPolicy
 from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorEnv, KeyDoorView, transition
 from xar_pipeline.envs.keydoor_batch import KeyDoorBatch
 from xar_pipeline.importance.ate import (
@@ -10,6 +11,7 @@ from xar_pipeline.importance.ate import (
     concept_importance,
     exact_expected_reward,
     monte_carlo_expected_reward,
+    monte_carlo_expected_rewards,
 )
 from xar_pipeline.importance.concepts import ActionConcept
 from xar_pipeline.types import Transition
@@ -113,3 +115,43 @@ def test_exact_importance_lies_in_the_monte_carlo_interval(tiny_layout, concept)
     assert exact[0] == pytest.approx(uniform_reward_by_stepping(tiny_layout, 100), abs=1e-12)
     if concept.name == "take the key":  # without the key the door stays shut
         assert exact[1] == 0.0
+
+
+def test_batched_estimates_are_each_the_estimate_alone(tiny_layout):
+    """Several estimates in one batch of rollouts give what each gives alone, and the room as
+    arrays gives what the env stepped one by one gives."""
+    view, dynamics = KeyDoorView(tiny_layout), KeyDoorDynamics(tiny_layout)
+    concept = ActionConcept((("holding_key", 0.0, 1.0),), "take the key")
+
+    def realizes(s, t):
+        return concept.realized_by(view.features([s])[0], view.features([t])[0],
+                                   view.feature_names)
+
+    start = tiny_layout.start_states()[0]
+    estimates = [(3, None), (4, realizes), (5, None)]
+    as_arrays = lambda n: KeyDoorBatch([tiny_layout], n, max_steps=60)  # noqa: E731
+    one_by_one = lambda n: EnvRollouts([KeyDoorEnv(size=5, layouts=[tiny_layout],  # noqa: E731
+                                                   max_steps=60) for _ in range(n)])
+    together = monte_carlo_expected_rewards(as_arrays, UniformPolicy(), dynamics, start, 1, 200,
+                                            estimates)
+    alone = [monte_carlo_expected_reward(make, UniformPolicy(), dynamics, start, 1, 200, seed,
+                                         blocker)
+             for seed, blocker in estimates for make in (as_arrays, one_by_one)]
+    assert alone == [estimate for estimate in together for _ in range(2)]
+    assert together[0] != together[2]  # another seed, another draw
+    assert together[1].mean == 0.0  # the key never taken: the door never opens
+
+
+def test_a_remembered_policy_asks_each_observation_once():
+    asked = []
+
+    class Counting:
+        def action_probs(self, observations):
+            asked.append(len(observations))
+            return np.tile(observations[:, :1], (1, 3)) / 3
+
+    policy = RememberedPolicy(Counting())
+    batch = np.array([[1.0, 0], [2.0, 0], [1.0, 0]])
+    assert np.array_equal(policy.action_probs(batch), Counting().action_probs(batch))
+    assert np.array_equal(policy.action_probs(batch[::-1]), Counting().action_probs(batch[::-1]))
+    assert asked == [2, 3, 3]  # 2 distinct rows asked once; the direct calls: 3 each

@@ -107,16 +107,18 @@ class RememberedPolicy:
 
     def __init__(self, policy: Policy):
         self.policy = policy
-        self._probs: dict[bytes, np.ndarray] = {}
+        self._row: dict[bytes, int] = {}  # observation -> its row of the table
+        self._table = np.zeros((0, 0))
 
     def action_probs(self, observations: np.ndarray) -> np.ndarray:
         observations = np.asarray(observations)
         keys = [row.tobytes() for row in observations]
-        new = {key: i for i, key in enumerate(keys) if key not in self._probs}
+        new = {key: i for i, key in enumerate(keys) if key not in self._row}
         if new:
             probs = self.policy.action_probs(observations[list(new.values())])
-            self._probs.update(zip(new, probs))
-        return np.stack([self._probs[key] for key in keys])
+            self._row.update({key: i for i, key in enumerate(new, start=len(self._row))})
+            self._table = probs if not len(self._table) else np.concatenate([self._table, probs])
+        return self._table[[self._row[key] for key in keys]]
 
 
 def pick_actions(probs: np.ndarray, draws: np.ndarray | None) -> np.ndarray:

@@ -214,8 +214,8 @@ def monte_carlo_expected_rewards(
     for every rollout of every estimate. Each estimate draws from its own seed, so it is the
     estimate it would be alone."""
     rngs = [np.random.default_rng(seed) for seed, _ in estimates]
-    blockers = [None if realizes is None else _blocked_in(dynamics, realizes)
-                for _, realizes in estimates]
+    blocking = [realizes is not None for _, realizes in estimates]
+    blocked = _BlockedActions(dynamics, [realizes for _, realizes in estimates])
     rollouts = make_rollouts(len(estimates) * n_rollouts)
     for e, rng in enumerate(rngs):  # estimate e's rollouts are rows e * n_rollouts onwards
         rows = np.arange(e * n_rollouts, (e + 1) * n_rollouts)
@@ -224,16 +224,15 @@ def monte_carlo_expected_rewards(
     running = np.arange(len(rollouts))
     while len(running):
         probs = policy.action_probs(rollouts.observe(running))
-        states = rollouts.states_of(running) if any(blockers) else None
+        masks = blocked.of(rollouts.states_of(running)) if any(blocking) else None
         draws = np.empty(len(running))
         # running stays sorted: each estimate's running rows are one slice of it
         bounds = np.searchsorted(running, np.arange(len(estimates) + 1) * n_rollouts)
         for e, (low, high) in enumerate(zip(bounds, bounds[1:])):
             if low == high:
                 continue
-            if blockers[e] is not None:
-                probs[low:high] = restrict(probs[low:high],
-                                           np.stack([blockers[e](s) for s in states[low:high]]))
+            if blocking[e]:
+                probs[low:high] = restrict(probs[low:high], masks[low:high, e])
             draws[low:high] = rngs[e].random(high - low)
         stuck = probs.sum(axis=1) == 0  # every action blocked: the agent stays put
         actions = pick_actions(probs + stuck[:, None], draws)
@@ -248,21 +247,27 @@ def monte_carlo_expected_rewards(
             for e in range(len(estimates))]
 
 
-def _blocked_in(dynamics: Dynamics, realizes: Callable[[State, State], bool]
-                ) -> Callable[[State], np.ndarray]:
-    """``blocked(state)``: which actions would realize the concept there, by the true
-    dynamics."""
-    n_actions = len(dynamics.action_names)
-    blocked_in: dict[State, np.ndarray] = {}  # the dynamics are fixed: look each state up once
+class _BlockedActions:
+    """Which actions each estimate's concept blocks in a state, by the true dynamics: looked
+    up once per state (for every estimate at once), then read from one table."""
 
-    def blocked(state: State) -> np.ndarray:
-        if state not in blocked_in:
-            blocked_in[state] = np.array([any(realizes(state, t) for t, *_ in
-                                              dynamics.outcomes(state, a))
-                                          for a in range(n_actions)])
-        return blocked_in[state]
+    def __init__(self, dynamics: Dynamics,
+                 realizers: Sequence[Callable[[State, State], bool] | None]):
+        self.dynamics, self.realizers = dynamics, realizers
+        self.row: dict[State, int] = {}
+        self.table = np.zeros((0, len(realizers), len(dynamics.action_names)), dtype=bool)
 
-    return blocked
+    def of(self, states: Sequence[State]) -> np.ndarray:
+        """``(len(states), n_estimates, n_actions)``: the actions blocked in each state."""
+        new = [s for s in dict.fromkeys(states) if s not in self.row]
+        if new:
+            n_actions = len(self.dynamics.action_names)
+            masks = [[[realizes is not None and any(
+                realizes(s, t) for t, *_ in self.dynamics.outcomes(s, a))
+                for a in range(n_actions)] for realizes in self.realizers] for s in new]
+            self.row.update({s: i for i, s in enumerate(new, start=len(self.row))})
+            self.table = np.concatenate([self.table, np.array(masks, dtype=bool)])
+        return self.table[[self.row[s] for s in states]]
 
 
 def _confidence_interval(returns: np.ndarray, reward_bound: float) -> MonteCarloEstimate:
