@@ -94,7 +94,11 @@ class ExactObserver:
 
     def answer(self, scenes: Sequence[SceneFacts]) -> str | None:
         """One consistent map at random, or None ("I don't know") when none is consistent."""
-        left = self.consistent(scenes)
+        return self.choose(self.consistent(scenes))
+
+    def choose(self, left: Sequence[str]) -> str | None:
+        """One of the maps ``left`` at random, or None when there is none: the answer, once
+        :meth:`consistent` has said which maps are left."""
         return left[self.rng.integers(len(left))] if left else None
 
     def expected_accuracy(self, scenes: Sequence[SceneFacts], true_map: str) -> float:
@@ -249,17 +253,23 @@ def simulate_study(
     """
     if n_observers < 1:
         raise ValueError(f"n_observers: got {n_observers}; allowed: at least 1")
+    # What is left after a cell's explanation does not depend on the observer's seed: found
+    # once per cell, each observer only draws its answer among it.
+    probes = {scenario.id: _observer(scenario.maps, 0, k) for scenario in scenarios}
+    left = {(scenario.id, condition): probes[scenario.id].consistent(scenes)
+            for scenario in scenarios for condition, scenes in scenario.explanations.items()}
     answers: dict[tuple[str, str], list[str | None]] = {}
     for observer_seed in np.random.SeedSequence(seed).spawn(n_observers):
         # One generator per observer, which its observers of every scenario share.
         rng = np.random.default_rng(observer_seed)
         for scenario in scenarios:
             observer = _observer(scenario.maps, rng, k)
-            for condition, scenes in scenario.explanations.items():
-                answers.setdefault((scenario.id, condition), []).append(observer.answer(scenes))
+            for condition in scenario.explanations:
+                cell = (scenario.id, condition)
+                answers.setdefault(cell, []).append(observer.choose(left[cell]))
     cells = []
     for scenario in scenarios:
-        probe = _observer(scenario.maps, 0, k)  # what is left does not depend on the seed
+        probe = probes[scenario.id]
         for condition, scenes in scenario.explanations.items():
             given = answers[(scenario.id, condition)]
             cells.append(CellResult(
@@ -267,7 +277,7 @@ def simulate_study(
                 accuracy=sum(a == scenario.true_map for a in given) / len(given),
                 expected_accuracy=probe.expected_accuracy(scenes, scenario.true_map),
                 dont_know=sum(a is None for a in given) / len(given),
-                consistent=probe.consistent(scenes),
+                consistent=left[(scenario.id, condition)],
                 scenes_shown=len(scenes),
                 scenes_attended=len(probe.attended(scenes))))
     conditions = tuple(dict.fromkeys(c for s in scenarios for c in s.explanations))
