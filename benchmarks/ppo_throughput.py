@@ -3,7 +3,8 @@ process: the env (a DummyVecEnv of KeyDoorEnv copies, as xar trained before issu
 batched KeyDoorVecEnv), the number of env copies, the rollout and minibatch sizes, and torch's
 thread count. No checks: the figure is the learning loop alone.
 
-    .venv/bin/python benchmarks/ppo_throughput.py [--steps 100000] [--manifest experiments/paper.yaml]
+    .venv/bin/python benchmarks/ppo_throughput.py [--steps 100000]
+        [--manifest experiments/paper.yaml]
 
 Each line is one setting; ``x`` is its speed over the first line's (the configuration of
 xar before issue 16), measured minutes apart on the same machine.

@@ -15,7 +15,7 @@ class PPOConfig:
     """Training budget and PPO hyperparameters (SB3's names).
 
     The defaults are the key/door room's, swept with ``benchmarks/train_ppo.py`` over three
-    seeds and confirmed on three others (README, "Training speed"): 64 copies stepped as
+    seeds and confirmed on three others (README, "Speed"): 64 copies stepped as
     arrays make a rollout of 4,096 steps, one policy call per 64 of them; a minibatch of
     1,024 costs little more than one of 256, and 8 epochs at a learning rate of 3e-3 make up
     for the fewer updates.

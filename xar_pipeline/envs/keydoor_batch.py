@@ -281,5 +281,6 @@ class KeyDoorVecEnv(VecEnv):
             reward = goal_reward(goal_step, self.batch.max_steps) if goal_step else 0.0
             transition = Transition(state, ACTION_NAMES[action], next_state, reward,
                                     bool(goal_step))
-            experience.setdefault(self.batch.layouts[room].layout_id, Counter())[transition] += count
+            room_id = self.batch.layouts[room].layout_id
+            experience.setdefault(room_id, Counter())[transition] += count
         return experience

@@ -119,8 +119,8 @@ def explain_plan(
     ``world_model`` is the model the exact importance is computed on, by both measures
     (``importance_policy``, ``importance_replan``; ``config.measure`` picks the one that
     marks a scene important); a seeded sample of its states is SHAP's background.
-    ``monte_carlo`` = (make_rollouts, dynamics) adds rollout estimates of the policy measure, with
-    95% intervals.
+    ``monte_carlo`` = (make_rollouts, dynamics) adds rollout estimates of the policy measure,
+    with 95% intervals.
     """
     rng = np.random.default_rng(seed)
     states = [t.state for t in plan] + [plan[-1].next_state]
