@@ -1,5 +1,6 @@
 """The ``xar`` command: ``xar run MANIFEST --out DIR``, ``xar validate MANIFEST``,
-``xar compare A.graphml B.graphml``, ``xar analyze ANSWERS.csv [--out DIR]``.
+``xar compare A.graphml B.graphml``, ``xar analyze ANSWERS.csv [--out DIR]``,
+``xar ask RUN [QUESTION]``, ``xar serve RUN...``.
 
 A run's process-wide settings are applied by ``run_experiment`` itself
 (:mod:`xar_pipeline.settings`), so this command and a Python caller get the same results.
@@ -32,6 +33,23 @@ def main(argv: list[str] | None = None) -> int:
     analyze.add_argument("answers", help="the answers file; format: xar_pipeline/evaluation/"
                          "analyze.py or the README")
     analyze.add_argument("--out", help="a folder to write analysis.json into")
+    ask = commands.add_parser("ask", help="ask a finished run's robot why / why not")
+    ask.add_argument("run", help="a run folder (xar run ... --out RUN)")
+    ask.add_argument("question", nargs="?", help="e.g. 'why not left at (2,3) facing east?'; "
+                     "without it, questions are read one a line from standard input")
+    ask.add_argument("--scenario", help="the scenario whose room is asked about (default: the "
+                     "run's first)")
+    ask.add_argument("--condition", help="the condition whose sentence answers (key/door: "
+                     "wmimp, imp, compwm, incompwm, random, all; default wmimp)")
+    ask.add_argument("--session", help="questions of one session build one estimate of the "
+                     "user's map (kept in RUN/ask/SESSION/; default: default)")
+    ask.add_argument("--json", action="store_true", help="print the typed answer as JSON")
+    serve = commands.add_parser("serve", help="the ask page and report of run folders, on a "
+                                "local web server")
+    serve.add_argument("runs", nargs="+", metavar="RUN", help="run folders to serve")
+    serve.add_argument("--host", default="127.0.0.1", help="address to bind (default "
+                       "127.0.0.1: this machine only)")
+    serve.add_argument("--port", type=int, default=8000)
     args = parser.parse_args(argv)
     try:
         return COMMANDS[args.command](args)
@@ -97,7 +115,45 @@ def _analyze(args) -> int:
     return 0
 
 
-COMMANDS = {"run": _run, "validate": _validate, "compare": _compare, "analyze": _analyze}
+def _ask(args) -> int:
+    from xar_pipeline.ask import AskError, open_run
+
+    asker = open_run(args.run)
+    if args.question is not None:
+        _print_answer(asker.ask(args.question, args.scenario, args.condition, args.session),
+                      args.json)
+        return 0
+    failed = 0
+    for line in sys.stdin:  # one question a line; a refused one is said, the next asked
+        if not line.strip():
+            continue
+        try:
+            _print_answer(asker.ask(line.strip(), args.scenario, args.condition, args.session),
+                          args.json)
+        except AskError as exc:
+            print(f"xar: error: {exc}", file=sys.stderr)
+            failed += 1
+        sys.stdout.flush()
+    return 2 if failed else 0
+
+
+def _print_answer(answer, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(answer.to_dict()))
+        return
+    for line in answer.lines():
+        print(line)
+
+
+def _serve(args) -> int:
+    from xar_pipeline.ask.server import serve
+
+    serve(args.runs, host=args.host, port=args.port)
+    return 0
+
+
+COMMANDS = {"run": _run, "validate": _validate, "compare": _compare, "analyze": _analyze,
+            "ask": _ask, "serve": _serve}
 
 if __name__ == "__main__":
     sys.exit(main())

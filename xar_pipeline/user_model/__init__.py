@@ -82,15 +82,34 @@ def estimate_from_queries(
     (the first candidate). Candidates are ideal world models of ``room``'s alternatives; all
     are embedded together.
     """
-    candidates = candidate_layouts(room, family)
-    graphs = candidate_graphs(candidates)
-    own = (labelled_graph(own_world_model, keydoor_state_label(room))
-           if config.own_model == "learned" else None)
-    labels = [query_labels(candidates, q) for q in queries]
-    # the likelihoods are judged against the agent's room, which the user asks about
-    surprising = [q.action not in optimal_first_actions(room, q.state) for q in queries]
-    sizes = np.array([len(discriminating_queries(c, room)) for c in candidates])
-    return estimate_among(candidates, graphs, own, labels, surprising, sizes, config, seed)
+    return CandidateMaps(room, own_world_model, family, config, seed).estimate(queries)
+
+
+class CandidateMaps:
+    """The candidate maps of one room and family, embedded once (Graph2Vec does not depend on
+    the queries), and the estimate for any queries about them: a study estimates once, a
+    person asking question after question (``xar ask``) many times."""
+
+    def __init__(self, room: KeyDoorLayout, own_world_model: WorldModel, family: str,
+                 config: UserModelConfig, seed: int):
+        self.room, self.family, self.config, self.seed = room, family, config, seed
+        self.candidates = candidate_layouts(room, family)
+        self._graphs = candidate_graphs(self.candidates)
+        self._own = (labelled_graph(own_world_model, keydoor_state_label(room))
+                     if config.own_model == "learned" else None)
+        self._embedded: tuple[np.ndarray, np.ndarray] | None = None
+        self._sizes: np.ndarray | None = None
+
+    def estimate(self, queries: Sequence[Query]) -> UserModelEstimate:
+        if self._embedded is None:
+            self._embedded = embed_candidates(self._graphs, self._own, self.config, self.seed)
+            self._sizes = np.array([len(discriminating_queries(c, self.room))
+                                    for c in self.candidates])
+        labels = [query_labels(self.candidates, q) for q in queries]
+        # the likelihoods are judged against the agent's room, which the user asks about
+        surprising = [q.action not in optimal_first_actions(self.room, q.state) for q in queries]
+        return estimate_embedded(self.candidates, *self._embedded, labels, surprising,
+                                 self._sizes, self.config, self.seed)
 
 
 def estimate_among(candidates: Sequence, graphs: Sequence, own_graph, labels: Sequence,
@@ -102,11 +121,25 @@ def estimate_among(candidates: Sequence, graphs: Sequence, own_graph, labels: Se
     a CAV per query from its ``labels`` (which candidates make its action optimal), the
     posterior (``surprising``: the query's action is not optimal in the agent's room;
     ``sizes``: each candidate's number of discriminating queries), and AND-search."""
+    return estimate_embedded(candidates, *embed_candidates(graphs, own_graph, config, seed),
+                             labels, surprising, sizes, config, seed)
+
+
+def embed_candidates(graphs: Sequence, own_graph, config: UserModelConfig, seed: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Graph2Vec over the candidates' graphs and the agent's own (None: the first
+    candidate's): the candidates' embeddings and the agent's."""
     graphs = list(graphs) + ([own_graph] if own_graph is not None else [])
     embedder = WorldModelEmbedder(config.dimensions, config.wl_iterations, config.epochs, seed)
     embedding = embedder.fit(graphs).get_embedding()
-    candidate_embeddings = embedding[:len(candidates)]
     own = embedding[-1] if own_graph is not None else embedding[0]
+    return embedding[:len(graphs) - (own_graph is not None)], own
+
+
+def estimate_embedded(candidates: Sequence, candidate_embeddings: np.ndarray, own: np.ndarray,
+                      labels: Sequence, surprising: Sequence[bool], sizes: np.ndarray,
+                      config: UserModelConfig, seed: int) -> UserModelEstimate:
+    """:func:`estimate_among` once the candidates are embedded."""
     cavs = [concept_activation_vector(candidate_embeddings, l, seed) for l in labels]
     estimates = {"cav": estimate_user_model(own, candidate_embeddings, cavs),
                  "posterior": posterior_estimate(own, candidate_embeddings, cavs, labels,
@@ -117,6 +150,7 @@ def estimate_among(candidates: Sequence, graphs: Sequence, own_graph, labels: Se
         and_search=and_search(labels, np.random.default_rng(seed)) if labels else None)
 
 
-__all__ = ["FAMILIES", "Query", "UserModelConfig", "UserModelEstimate", "and_search",
+__all__ = ["FAMILIES", "CandidateMaps", "Query", "UserModelConfig", "UserModelEstimate",
+           "and_search",
            "candidate_graphs", "candidate_layouts", "check_query", "discriminating_queries",
            "estimate_among", "estimate_from_queries", "parse_query", "posterior_estimate"]

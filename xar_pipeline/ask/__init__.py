@@ -1,0 +1,53 @@
+"""Ask a trained robot: why / why-not questions about a finished run folder, with no
+retraining (``xar ask RUN "..."``, ``xar serve RUN``).
+
+:func:`open_run` reads the run folder once and returns the asker of its study: the key/door
+study's (:mod:`~xar_pipeline.ask.keydoor`: the paper's explanations under its six
+conditions, with the user's map estimated from the questions) or a tabular study's
+(:mod:`~xar_pipeline.ask.tabular`: the grid world's probabilities of success, the pet
+robot's survival and preference reasons). ``asker.ask(text, scenario, condition, session)``
+answers one question; every question it cannot answer is an :class:`AskError` of one line.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from xar_pipeline.ask.questions import AskError, Question, parse_question, question_text
+
+#: the studies whose run folders can be asked, env.id -> what answers
+ASKABLE = ("keydoor", "gridworld", "aibo_survival", "aibo_preferences")
+
+
+def open_run(run_dir: str | Path):
+    """The asker of the finished run in ``run_dir``; an :class:`AskError` naming what is
+    wrong for a folder that is missing, holds no finished run, or one of a study that cannot
+    be asked."""
+    run = Path(run_dir).resolve()
+    results_file = run / "results.json"
+    if not run.is_dir():
+        raise AskError(f"{run_dir}: no such run folder; run a manifest into it first "
+                       "(xar run MANIFEST --out DIR)")
+    if not results_file.is_file():
+        raise AskError(f"{run_dir}: holds no results.json, so no finished run to ask about; "
+                       "run the manifest into it first")
+    try:
+        results = json.loads(results_file.read_text(encoding="utf-8"))
+        study = results["manifest"]["env"]["id"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise AskError(f"{results_file}: not the results of a run xar wrote ({exc!r}); run "
+                       "the manifest again") from None
+    if study not in ASKABLE:
+        raise AskError(f"{run_dir}: a run of the {study!r} study; xar ask answers runs of "
+                       f"{', '.join(ASKABLE)}")
+    if study == "keydoor":
+        from xar_pipeline.ask.keydoor import KeyDoorAsker
+
+        return KeyDoorAsker(run, results)
+    from xar_pipeline.ask.tabular import TabularAsker
+
+    return TabularAsker(run, results)
+
+
+__all__ = ["ASKABLE", "AskError", "Question", "open_run", "parse_question", "question_text"]

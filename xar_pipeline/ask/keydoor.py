@@ -1,0 +1,326 @@
+"""Questions to a finished key/door run: the stages of the study, run for one question.
+
+:class:`KeyDoorAsker` loads what the run left (its manifest from ``results.json``, the policy
+in ``policy.zip``, the learned world models) once; each :meth:`~KeyDoorAsker.ask` then
+
+1. reads the question in the scenario's room (:func:`~xar_pipeline.ask.questions.parse_question`);
+2. adds what it says the user expected to the session's queries (kept in
+   ``RUN/ask/<session>/session.json``) and estimates the user's map from all of them, the
+   candidates embedded once per scenario (:class:`~xar_pipeline.user_model.CandidateMaps`);
+3. plans from the question's state with the robot's policy;
+4. finds each step's action concept and importance, exactly on the room's ideal world model
+   (no Monte Carlo check: an answer is meant to come in under a second);
+5. says and draws every condition's explanation (panels in ``RUN/ask/<session>/<n>/``).
+
+Nothing is trained, and nothing the run wrote is changed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from xar_pipeline._files import write_json
+from xar_pipeline.agents.evaluate import RememberedPolicy, plan
+from xar_pipeline.ask.questions import AskError, Question, parse_question
+from xar_pipeline.config import FILE_NAME
+from xar_pipeline.envs.keydoor import (
+    ACTION_NAMES,
+    DIRECTION_NAMES,
+    KeyDoorDynamics,
+    KeyDoorLayout,
+    cell_at,
+    state_label,
+)
+from xar_pipeline.errors import XarError, shown
+from xar_pipeline.importance import explain_plan
+from xar_pipeline.present import explain_scenario
+from xar_pipeline.present.conditions import CONDITIONS
+from xar_pipeline.run.seeds import derive
+from xar_pipeline.settings import process_settings
+from xar_pipeline.studies.keydoor.views import model_view, scenario_rewards, subjective_view
+from xar_pipeline.user_model import CandidateMaps
+from xar_pipeline.world_model import enumerate_world_model, load_world_model
+
+ASK_FOLDER = "ask"
+SESSION_FILE = "session.json"
+DEFAULT_SESSION = "default"
+DEFAULT_CONDITION = "wmimp"
+
+
+@dataclass(frozen=True)
+class Answer:
+    """The answer to one question: the robot's plan from the question's state, its scenes,
+    every condition's sentence and panels (paths relative to the run folder), and the
+    estimate of the user's map after this question and the session's earlier ones."""
+
+    question: Question
+    scenario: str
+    session: str
+    number: int
+    condition: str
+    direct: str
+    plan: tuple
+    scenes: tuple
+    conditions: dict
+    user_model: dict | None
+    seconds: float
+
+    @property
+    def sentence(self) -> str:
+        """The chosen condition's sentence."""
+        return self.conditions[self.condition]["text"]
+
+    def lines(self) -> list[str]:
+        """The answer as ``xar ask`` prints it: the direct answer, the chosen condition's
+        sentence and panels, every other condition's sentence, and the user-model estimate."""
+        chosen = self.conditions[self.condition]
+        lines = [self.direct, f"{self.condition}: {chosen['text']}",
+                 *(f"  panel: {path}" for path in chosen["panels"])]
+        lines += [f"{name}: {found['text']}" for name, found in self.conditions.items()
+                  if name != self.condition]
+        if self.user_model is not None:
+            found = self.user_model["estimate"]
+            lines.append(f"your map, as I estimate it ({self.user_model['method']}, from "
+                         f"{len(self.user_model['queries'])} question(s) of session "
+                         f"{self.session!r}): keys at {found['keys']}, door at {found['door']}"
+                         + (" (the room as it is)" if self.user_model["same_as_robot"] else ""))
+        return lines
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"question": self.question.text, "kind": self.question.kind,
+                "state": list(self.question.state), "state_label": state_label(
+                    self.question.state), "action": self.question.action,
+                "rather_than": self.question.rather_than, "scenario": self.scenario,
+                "session": self.session, "number": self.number, "condition": self.condition,
+                "sentence": self.sentence, "direct": self.direct,
+                "plan": [{"state": list(t.state), "action": t.action,
+                          "next_state": list(t.next_state)} for t in self.plan],
+                "scenes": [s.to_dict() for s in self.scenes], "conditions": self.conditions,
+                "user_model": self.user_model, "seconds": self.seconds}
+
+
+class KeyDoorAsker:
+    """A finished key/door run folder, ready for questions."""
+
+    conditions = CONDITIONS
+
+    def __init__(self, run: Path, results: dict):
+        from xar_pipeline.run.registry import parse_manifest
+
+        self.run, self.name = run, run.name
+        data = dict(results["manifest"])
+        # The policy the run explained is its policy.zip; the manifest's path is where it
+        # came from (maybe no longer there).
+        algorithm = (data.pop("policy", None) or {}).get("algorithm", "ppo")
+        try:
+            self.manifest = parse_manifest(data, source=str(run / "results.json"))
+        except XarError as exc:
+            raise AskError(f"{run}: its results.json holds no manifest this xar reads ({exc})"
+                           ) from None
+        if not self.manifest.scenarios:
+            raise AskError(f"{run}: the run has no scenario, so no room to ask about")
+        # a fixed policy asked again and again about the few states of one room (a plan's
+        # sampled tries revisit them): each observation computed once, for every question
+        self.agent = RememberedPolicy(_load_agent(self.manifest, run / "policy.zip", algorithm))
+        self._scenarios = {s.id: s for s in self.manifest.scenarios}
+        self.scenarios = tuple(self._scenarios)
+        self._candidates: dict[str, CandidateMaps] = {}
+        self._learned: dict[str, Any] = {}
+        self._ideal: dict[str, Any] = {}
+        self._entries = results.get("world_models", {})
+
+    # -- what the ask page draws -------------------------------------------------------------
+
+    def room(self, scenario: str | None = None) -> dict[str, Any]:
+        """The scenario's room as the ask page draws it."""
+        spec = self._scenario(scenario)
+        layout = self.manifest.layout(spec)
+        room, start = layout.room, layout.start_states()[0]
+        cells = [[_cell_kind(room, x, y) for x in range(room.size)] for y in range(room.size)]
+        return {"run": self.name, "scenario": spec.id, "scenarios": list(self.scenarios),
+                "size": room.size, "cells": cells, "start": list(start[:3]),
+                "actions": list(ACTION_NAMES), "directions": list(DIRECTION_NAMES),
+                "conditions": list(self.conditions),
+                "locations": {k: list(v) for k, v in spec.locations.items()}}
+
+    # -- one question ------------------------------------------------------------------------
+
+    def ask(self, text: str, scenario: str | None = None, condition: str | None = None,
+            session: str | None = None) -> Answer:
+        """Answer ``text`` in ``scenario``'s room (default the first), saying ``condition``'s
+        sentence (default ``wmimp``), as question ``n`` of ``session`` (default "default")."""
+        with process_settings(self.manifest):  # one torch thread, as the run had
+            return self._answer(text, scenario, condition, session)
+
+    def _answer(self, text: str, scenario: str | None, condition: str | None,
+                session: str | None) -> Answer:
+        started = time.perf_counter()
+        spec = self._scenario(scenario)
+        condition = _checked(condition or DEFAULT_CONDITION, self.conditions, "condition")
+        session = _session_name(session or DEFAULT_SESSION)
+        room = self.manifest.layout(spec).room
+        question = parse_question(text, room)
+        steps = plan(lambda: self.manifest.make_env([room]), self.agent, question.state,
+                     derive(self.manifest.seed, 1))
+        if steps is None:
+            raise AskError(f"the robot finds no way to the goal from {state_label(question.state)}"
+                           ", so it has no plan to explain")
+        asked = self._record(session, spec.id, question)
+        user = self._user_model(spec, room, asked)
+        scenes = explain_plan(steps, self.agent, subjective_view(room, self._observation),
+                              self._ideal_model(room), ACTION_NAMES,
+                              scenario_rewards(self.manifest.make_env([room])),
+                              dataclasses.replace(self.manifest.importance,
+                                                  monte_carlo_rollouts=0),
+                              derive(self.manifest.seed, 2))
+        number = len(self._session(session)["questions"])
+        folder = self.run / ASK_FOLDER / session / str(number)
+        user_view = None if user is None else model_view(
+            enumerate_world_model(KeyDoorDynamics(user["room"])), user["room"],
+            self._observation)
+        explanations = explain_scenario(
+            scenes, room, model_view(self._learned_model(room), room, self._observation),
+            model_view(self._ideal_model(room), room, self._observation), user_view,
+            spec.locations, folder, derive(self.manifest.seed, 3))
+        conditions = {name: {"text": explanation.text,
+                             "panels": [str(p.relative_to(self.run)) for p in
+                                        explanation.panel_paths]}
+                      for name, (explanation, _) in explanations.items()}
+        return Answer(question, spec.id, session, number, condition,
+                      _direct(question, steps[0].action), tuple(steps), tuple(scenes),
+                      conditions, None if user is None else user["record"],
+                      time.perf_counter() - started)
+
+    # -- the parts ---------------------------------------------------------------------------
+
+    @property
+    def _observation(self) -> str:
+        return self.manifest.env.observation
+
+    def _scenario(self, scenario: str | None):
+        if scenario is None:
+            return self._scenarios[self.scenarios[0]]
+        if scenario not in self._scenarios:
+            raise AskError(f"scenario {shown(scenario)} is not one of this run's: "
+                           f"{', '.join(self.scenarios)}")
+        return self._scenarios[scenario]
+
+    def _learned_model(self, room: KeyDoorLayout):
+        """The robot's learned world model of ``room``, as the run saved it."""
+        if room.layout_id not in self._learned:
+            entry = self._entries.get(room.layout_id, {}).get("learned", {})
+            path = self.run / entry.get("path", f"world_models/{room.layout_id}_learned.graphml")
+            self._learned[room.layout_id] = load_world_model(path)
+        return self._learned[room.layout_id]
+
+    def _ideal_model(self, room: KeyDoorLayout):
+        if room.layout_id not in self._ideal:
+            self._ideal[room.layout_id] = enumerate_world_model(KeyDoorDynamics(room),
+                                                                state_label=state_label)
+        return self._ideal[room.layout_id]
+
+    def _user_model(self, spec, room: KeyDoorLayout, asked: list) -> dict | None:
+        """The estimate of the user's map from the session's queries in this scenario, by the
+        run's method; None while they have said nothing of what they expected."""
+        if not asked:
+            return None
+        family = spec.user_model.family if spec.user_model is not None else "key"
+        if spec.id not in self._candidates:
+            self._candidates[spec.id] = CandidateMaps(
+                room, self._learned_model(room), family, self.manifest.user_model,
+                derive(self.manifest.seed, 4))
+        maps = self._candidates[spec.id]
+        estimate = maps.estimate(asked)
+        found = estimate.candidates[estimate.estimated].room
+        return {"room": found, "record": {
+            "family": family, "method": estimate.method, "queries": [
+                q.to_dict() for q in asked], "estimate": found.to_dict(),
+            "same_as_robot": found == room,
+            "by_method": {m: estimate.candidates[i].room.to_dict() for m, i in
+                          (("cav", estimate.cav), ("posterior", estimate.posterior),
+                           ("and_search", estimate.and_search)) if i is not None},
+            "n_candidates": len(estimate.candidates)}}
+
+    def _session(self, session: str) -> dict:
+        path = self.run / ASK_FOLDER / session / SESSION_FILE
+        if not path.is_file():
+            return {"questions": []}
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            if not isinstance(data.get("questions"), list):
+                raise ValueError("no list of questions")
+            return data
+        except (OSError, ValueError, AttributeError) as exc:
+            raise AskError(f"{path}: not a session xar wrote ({exc}); delete it to start the "
+                           "session anew") from None
+
+    def _record(self, session: str, scenario: str, question: Question) -> list:
+        """Add ``question`` to the session (written atomically) and return the queries the
+        user model learns from: what the user expected, in this scenario, so far."""
+        data = self._session(session)
+        data["questions"].append({"text": question.text, "scenario": scenario})
+        write_json(self.run / ASK_FOLDER / session / SESSION_FILE, data)
+        room = self.manifest.layout(self._scenarios[scenario]).room
+        asked = [parse_question(q["text"], room) for q in data["questions"]
+                 if q.get("scenario") == scenario]
+        return [q.expected for q in asked if q.expected is not None]
+
+
+def _load_agent(manifest, path: Path, algorithm: str):
+    """The run's policy, loaded as data."""
+    if not path.is_file():
+        raise AskError(f"{path}: missing; a run folder without a policy has no robot to ask "
+                       "(run the manifest first)")
+    if algorithm == "ppo":
+        from xar_pipeline.run.training import load_policy
+
+        return load_policy(manifest, path)
+    from xar_pipeline.agents.sb3 import PolicyZip, load_sb3
+
+    try:
+        return load_sb3(PolicyZip.read(path), algorithm, *manifest.spaces())
+    except (ValueError, OSError) as exc:
+        raise AskError(f"{path}: cannot load the run's {algorithm.upper()} policy ({exc})"
+                       ) from None
+
+
+#: an action in the words of a direct answer ("I would not go forward there; I would turn left.")
+ACTION_WORDS = {"forward": "go forward", "left": "turn left", "right": "turn right",
+                "pickup": "pick up what is ahead", "open": "open the door ahead"}
+
+
+def _direct(question: Question, first: str) -> str:
+    """One sentence that answers the question's own words: what the robot does there."""
+    does, asked = ACTION_WORDS[first], ACTION_WORDS[question.action]
+    if question.kind == "why_not":
+        if first == question.action:
+            return f"I would {asked} there: that is my first step."
+        return f"I would not {asked} there; I would {does}."
+    if first == question.action:
+        other = f", not {ACTION_WORDS[question.rather_than]}" if question.rather_than else ""
+        return f"I {asked} there{other}."
+    return f"I would not {asked} there; I would {does}."
+
+
+def _cell_kind(room: KeyDoorLayout, x: int, y: int) -> str:
+    kind = cell_at(room, room.start_states()[0], x, y)
+    return "floor" if kind == "empty" else kind
+
+
+def _checked(value: str, allowed, field: str) -> str:
+    if value not in allowed:
+        raise AskError(f"{field}: got {shown(value)}; allowed: {', '.join(allowed)}")
+    return value
+
+
+def _session_name(name: str) -> str:
+    if not isinstance(name, str) or not re.fullmatch(FILE_NAME["pattern"], name):
+        raise AskError(f"session: got {shown(name)}; allowed: letters, digits, _ and -, at "
+                       "most 64 characters, starting with a letter or digit")
+    return name
