@@ -4,7 +4,8 @@
 
 Both are built by gymnasium.make (same wrappers) and stepped with uniformly random actions,
 resetting at episode ends, on an 8 x 8 room. Then the batched KeyDoorVecEnv that PPO trains
-on, 64 copies stepped as arrays, against a DummyVecEnv of 64 KeyDoorEnv copies.
+on, 64 copies stepped as arrays, against what it replaced, a DummyVecEnv of 64 KeyDoorEnv
+copies each recording its experience (both record).
 """
 
 import argparse
@@ -13,9 +14,9 @@ import time
 import gymnasium
 import numpy as np
 from machine_unit import steps_per_second  # registers MiniGrid-DoorKey-8x8-v0
-from stable_baselines3.common.vec_env import DummyVecEnv
 
 import xar_pipeline.envs  # noqa: F401  (registers xar/KeyDoor-v0)
+from xar_pipeline.agents import RecordedVecEnv
 from xar_pipeline.envs.keydoor import KeyDoorEnv, all_layouts
 from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
 
@@ -43,10 +44,10 @@ def main() -> None:
         print(f"xar/KeyDoor-v0 size 8 {observation:<11} {ours:10.0f} steps/s   "
               f"ratio to DoorKey {ours / doorkey:5.2f}")
     layouts = all_layouts(8)
-    copies = vec_steps_per_second(DummyVecEnv([lambda: KeyDoorEnv(size=8, layouts=layouts)
-                                               for _ in range(64)]), args.steps)
+    copies = vec_steps_per_second(RecordedVecEnv(lambda: KeyDoorEnv(size=8, layouts=layouts), 64),
+                                  args.steps)
     batched = vec_steps_per_second(KeyDoorVecEnv(layouts, 64), args.steps)
-    print(f"DummyVecEnv of 64 KeyDoorEnv      {copies:10.0f} steps/s   "
+    print(f"64 recorded KeyDoorEnv copies     {copies:10.0f} steps/s   "
           f"ratio to DoorKey {copies / doorkey:5.2f}")
     print(f"KeyDoorVecEnv, 64 copies          {batched:10.0f} steps/s   "
           f"ratio to DoorKey {batched / doorkey:5.2f}   {batched / copies:5.1f}x the copies")

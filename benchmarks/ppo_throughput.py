@@ -1,6 +1,6 @@
 """PPO's training steps per second on the paper's room, for settings side by side in one
-process: the env (a DummyVecEnv of KeyDoorEnv copies, as xar trained before issue 16, or the
-batched KeyDoorVecEnv), the number of env copies, the rollout and minibatch sizes, and torch's
+process: the env (a DummyVecEnv of recorded KeyDoorEnv copies, as xar trained before issue 16,
+or the batched KeyDoorVecEnv, which records too), the number of env copies, the rollout and minibatch sizes, and torch's
 thread count. No checks: the figure is the learning loop alone.
 
     .venv/bin/python benchmarks/ppo_throughput.py [--steps 100000]
@@ -17,18 +17,16 @@ import dataclasses
 import time
 
 import torch
-from stable_baselines3.common.vec_env import DummyVecEnv
-
 from machine_unit import unit_seconds
 
-from xar_pipeline.agents import PPOAgent
+from xar_pipeline.agents import PPOAgent, RecordedVecEnv
 from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
 from xar_pipeline.run import load_manifest
 from xar_pipeline.studies.keydoor.training import split_layouts
 
 #: (label, env kind, PPO settings, torch threads); the first is xar's before issue 16
 SETTINGS = [
-    ("before: DummyVecEnv, 8 envs x 128, batch 256, 4 epochs", "dummy",
+    ("before: recorded DummyVecEnv, 8 x 128, batch 256, 4 epochs", "dummy",
      dict(n_envs=8, n_steps=128, batch_size=256, n_epochs=4), 1),
     ("batched env, 8 envs x 128, batch 256, 4 epochs", "batched",
      dict(n_envs=8, n_steps=128, batch_size=256, n_epochs=4), 1),
@@ -45,7 +43,7 @@ def steps_per_second(manifest, layouts, kind: str, settings: dict, threads: int,
                      steps: int) -> float:
     cfg = dataclasses.replace(manifest.training, **settings)
     if kind == "dummy":
-        vec = DummyVecEnv([lambda: manifest.make_env(layouts) for _ in range(cfg.n_envs)])
+        vec = RecordedVecEnv(lambda: manifest.make_env(layouts), cfg.n_envs)
     else:
         vec = KeyDoorVecEnv(layouts, cfg.n_envs, manifest.env.observation)
     vec.seed(0)

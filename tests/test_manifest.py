@@ -166,6 +166,10 @@ def test_anchors_and_merge_keys_within_limits_still_work(tmp_path):
     (manifest(training={"net_arch": [30000, 30000]}),
      r"training\.net_arch: got \[30000, 30000\], a policy of [\d,]+ weights; allowed: at most "
      r"20,000,000"),
+    # SB3 would only warn and train on a cut minibatch
+    (manifest(training={"n_envs": 8}),
+     r"training\.batch_size: got 1024, more than one rollout \(n_envs 8 x n_steps 64 = 512\); "
+     r"allowed: at most 512"),
 ])
 def test_what_a_run_would_need_is_checked_by_validate(data, message):
     with pytest.raises(ManifestError, match=message):

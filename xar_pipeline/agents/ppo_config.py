@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from xar_pipeline.errors import ManifestError
+
 #: the most weights a policy may have (the paper's has 20,000; 20 million weights and their
 #: optimiser state are about 300 MB): a manifest's net_arch and a loaded zip's are held to it
 MAX_PARAMETERS = 20_000_000
@@ -54,3 +56,19 @@ class TrainingConfig(PPOConfig):
 
     algorithm: str = field(default="ppo", metadata={"choices": ("ppo",)})
     eval_episodes: int = field(default=300, metadata={"min": 1})
+
+
+def check_training(training: PPOConfig, n_inputs: int, n_actions: int, source: str) -> None:
+    """A :class:`ManifestError` for a ``training`` section PPO would build too big, or whose
+    minibatch is larger than its rollout (SB3 would only warn, and train on a cut one)."""
+    weights = training.parameter_count(n_inputs, n_actions)
+    if weights > MAX_PARAMETERS:
+        raise ManifestError(f"{source}: training.net_arch: got {list(training.net_arch)}, a "
+                            f"policy of {weights:,} weights; allowed: at most "
+                            f"{MAX_PARAMETERS:,} (narrower or fewer layers)")
+    rollout = training.n_envs * training.n_steps
+    if training.batch_size > rollout:
+        raise ManifestError(f"{source}: training.batch_size: got {training.batch_size}, more "
+                            f"than one rollout (n_envs {training.n_envs} x n_steps "
+                            f"{training.n_steps} = {rollout}); allowed: at most {rollout} "
+                            "(a smaller batch_size, or more n_envs or n_steps)")

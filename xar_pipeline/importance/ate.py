@@ -212,7 +212,9 @@ def monte_carlo_expected_rewards(
     """One :func:`monte_carlo_expected_reward` for each ``(seed, realizes)`` of
     ``estimates``, all their rollouts in one batch: the policy is called once per time step
     for every rollout of every estimate. Each estimate draws from its own seed, so it is the
-    estimate it would be alone."""
+    estimate it would be alone, for a policy whose answer for a row does not depend on the
+    rows beside it (a torch network's can differ in the last bit with the batch: in the
+    paper's run that changed no estimate)."""
     rngs = [np.random.default_rng(seed) for seed, _ in estimates]
     blocking = [realizes is not None for _, realizes in estimates]
     blocked = _BlockedActions(dynamics, [realizes for _, realizes in estimates])
@@ -223,7 +225,8 @@ def monte_carlo_expected_rewards(
     returns = np.zeros(len(rollouts))
     running = np.arange(len(rollouts))
     while len(running):
-        probs = policy.action_probs(rollouts.observe(running))
+        # an owned float copy: the blocked estimates' rows are renormalized in place
+        probs = np.array(policy.action_probs(rollouts.observe(running)), dtype=float)
         masks = blocked.of(rollouts.states_of(running)) if any(blocking) else None
         draws = np.empty(len(running))
         # running stays sorted: each estimate's running rows are one slice of it

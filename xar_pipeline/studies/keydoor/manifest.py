@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from xar_pipeline.agents.policy_file import PolicyConfig, read_policy
-from xar_pipeline.agents.ppo_config import MAX_PARAMETERS, TrainingConfig
+from xar_pipeline.agents.ppo_config import TrainingConfig, check_training
 from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
 from xar_pipeline.envs.keydoor import (
     OBSERVATION_MODES,
@@ -151,11 +151,7 @@ def _check_sizes(manifest: Manifest, source: str) -> None:
                             f"{placements:,} key and door placements to enumerate; allowed: at "
                             f"most {MAX_PLACEMENTS:,} (a smaller size or fewer keys)")
     seen, actions = keydoor_spaces(env.size, env.observation)
-    weights = manifest.training.parameter_count(int(np.prod(seen.shape)), int(actions.n))
-    if weights > MAX_PARAMETERS:
-        raise ManifestError(f"{source}: training.net_arch: got {list(manifest.training.net_arch)}"
-                            f", a policy of {weights:,} weights; allowed: at most "
-                            f"{MAX_PARAMETERS:,} (narrower or fewer layers)")
+    check_training(manifest.training, int(np.prod(seen.shape)), int(actions.n), source)
 
 
 def _check_user_queries(manifest: "Manifest", scenario: "ScenarioConfig", where: str) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from xar_pipeline.agents.policy_file import PolicyConfig, read_policy
-from xar_pipeline.agents.ppo_config import MAX_PARAMETERS, TrainingConfig
+from xar_pipeline.agents.ppo_config import TrainingConfig, check_training
 from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
 from xar_pipeline.errors import LayoutError, ManifestError, QueryError
 from xar_pipeline.importance import ImportanceConfig
@@ -170,11 +170,7 @@ def check(manifest: MiniGridManifest, source: str) -> None:
         seen, actions = manifest.spaces()
     except ManifestError as exc:
         raise ManifestError(f"{source}: {exc}") from None
-    weights = manifest.training.parameter_count(int(np.prod(seen.shape)), int(actions.n))
-    if weights > MAX_PARAMETERS:
-        raise ManifestError(f"{source}: training.net_arch: got {list(manifest.training.net_arch)}"
-                            f", a policy of {weights:,} weights; allowed: at most "
-                            f"{MAX_PARAMETERS:,} (narrower or fewer layers)")
+    check_training(manifest.training, int(np.prod(seen.shape)), int(actions.n), source)
     for i, scenario in enumerate(manifest.scenarios):
         try:
             room = MiniGridDynamics(env.name, scenario.env_seed, agent=scenario.agent,
