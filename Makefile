@@ -1,10 +1,11 @@
-# make demo: set up .venv and run the paper's study (experiments/paper.yaml).  make test: set up .venv and run the tests.
+# make demo: set up .venv and run the paper's study (experiments/paper.yaml).  make test: set up .venv
+# (and the system chromium the browser test drives) and run the tests.
 PYTHON ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
 KARATECLUB := karateclub==1.3.3
 
-.PHONY: demo test setup clean
+.PHONY: demo test setup chromium clean
 
 setup: $(VENV)/.installed
 
@@ -17,10 +18,21 @@ $(VENV)/.installed: pyproject.toml Makefile
 	$(BIN)/python -c "from karateclub import Graph2Vec"
 	touch $@
 
+# tests/ask/test_browser.py drives the system Chromium through Playwright (`playwright install`
+# would download browsers of its own). Installed with apt-get where that can be done: Debian, root.
+chromium:
+	@command -v chromium >/dev/null || { \
+	  if command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
+	    apt-get update && apt-get install -y --no-install-recommends chromium; \
+	  else \
+	    echo "note: no chromium on PATH and no apt-get as root to install it; install Chromium" \
+	         "(Debian: apt-get install chromium) or tests/ask/test_browser.py fails"; \
+	  fi; }
+
 demo: setup
 	$(BIN)/xar run experiments/paper.yaml --out runs/paper
 
-test: setup
+test: setup chromium
 	$(BIN)/python -m pytest -q
 
 clean:

@@ -1,0 +1,285 @@
+"""``xar serve RUN...``: the ask page and ``POST /api/ask`` on a local web server (issue 17).
+
+    create_app([Path("runs/paper")])   # a FastAPI app; serve(...) runs it with uvicorn
+
+Each run folder is opened once, at start-up, and addressed by its folder name. A bad request
+(an unknown run, malformed JSON, a state that cannot occur) is a 4xx with ``{"error": "<one
+line>"}``, never a traceback, and the server goes on serving. The asker is not thread-safe, so
+every call into it holds one lock.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import logging
+import socket
+import threading
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, Literal
+from urllib.parse import quote
+
+from fastapi import FastAPI, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, model_validator
+from starlette.exceptions import HTTPException
+
+from xar_pipeline.ask import AskError, open_run, question_text
+from xar_pipeline.errors import XarError, clipped, shown
+
+#: Bodies larger than this are refused before they are parsed: a question is about 300 bytes.
+MAX_BODY_BYTES = 16_384
+#: What page.html holds in place of its config: the run shown, every run served, the conditions.
+PAGE_CONFIG = "{{config}}"
+
+log = logging.getLogger("xar.serve")
+
+
+class State(BaseModel):
+    """Where the agent is, as the page's controls give it."""
+
+    model_config = ConfigDict(extra="forbid")
+    x: StrictInt
+    y: StrictInt
+    direction: Literal["east", "south", "west", "north"]
+    key: StrictBool = False
+    door_open: StrictBool = False
+
+
+class AskRequest(BaseModel):
+    """The body of ``POST /api/ask``: a question as text, or the fields it is made of.
+
+    Strict types: ``"x": "2"`` or ``"key": "yes"`` is an error, not a guess.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+    question: str | None = Field(None, max_length=1000)  # the asker's own limit is shorter
+    kind: Literal["why", "why_not"] | None = None
+    action: str | None = Field(None, max_length=64)
+    rather_than: str | None = Field(None, max_length=64)
+    state: State | None = None
+    run: str | None = Field(None, max_length=256)
+    scenario: str | None = Field(None, max_length=256)
+    session: str | None = Field(None, max_length=256)
+    condition: str | None = Field(None, max_length=64)
+
+    @model_validator(mode="after")
+    def _one_form(self) -> AskRequest:
+        fields = {"kind": self.kind, "action": self.action, "state": self.state}
+        if self.question is not None:
+            given = [name for name in (*fields, "rather_than")
+                     if getattr(self, name) is not None]
+            if given:
+                raise ValueError(f"give either 'question' or the fields kind, action and state, "
+                                 f"not both (also given: {', '.join(given)})")
+        elif None in fields.values():
+            missing = [name for name, value in fields.items() if value is None]
+            raise ValueError(f"give 'question' (a text) or kind, action and state; missing: "
+                             f"{', '.join(missing)}")
+        return self
+
+    def text(self) -> str:
+        """The question as the asker reads it."""
+        if self.question is not None:
+            return self.question
+        s = self.state
+        return question_text(self.kind, self.action, s.x, s.y, s.direction, key=s.key,
+                             door_open=s.door_open, rather_than=self.rather_than)
+
+
+class ServeError(XarError):
+    """The server cannot listen where it was asked to (a port in use, an unknown host)."""
+
+
+class UnknownRun(XarError):
+    """A request names a run this server does not serve (404)."""
+
+
+def one_line(text: str) -> str:
+    """``text`` with its whitespace runs (newlines too) made single spaces, cut short."""
+    return clipped(" ".join(str(text).split()), 300)
+
+
+def error_reply(status: int, message: object) -> JSONResponse:
+    return JSONResponse({"error": one_line(message)}, status_code=status)
+
+
+def validation_message(exc: RequestValidationError) -> str:
+    """FastAPI's list of validation errors as one line: ``state.x: Input should be ...``."""
+    parts = []
+    for error in exc.errors():
+        where = ".".join(str(part) for part in error.get("loc", ())[1:]) or "body"
+        message = error.get("msg", "invalid").removeprefix("Value error, ")
+        kind, given = error.get("type"), error.get("input")
+        if kind == "json_invalid":
+            message = f"malformed JSON ({error.get('ctx', {}).get('error', 'cannot be read')})"
+            where = None
+        elif isinstance(given, bytes):  # a body FastAPI did not read as JSON
+            message, where = "send a JSON object, with Content-Type: application/json", None
+        elif kind == "missing" and where == "body":
+            message, where = "a JSON object is required", None
+        elif kind not in ("missing", "value_error"):  # a value_error's input is the whole body
+            message += f" (got {shown(given)})"
+        parts.append(f"{where}: {message}" if where else message)
+    return "; ".join(parts) or "invalid request"
+
+
+def create_app(run_dirs: list[Path]) -> FastAPI:
+    """The app serving ``run_dirs`` (each opened now: a bad folder is an :class:`AskError`)."""
+    if not run_dirs:
+        raise AskError("no run folder given; serve at least one")
+    askers = {}
+    for run_dir in run_dirs:
+        asker = open_run(Path(run_dir))
+        if asker.name in askers:
+            raise AskError(f"two run folders are named {asker.name!r}; each run is addressed by "
+                           "its folder's name, so rename one")
+        askers[asker.name] = (asker, Path(run_dir).resolve())
+    first = next(iter(askers))
+    lock = threading.Lock()  # one for all: the askers share torch's process-wide state
+    page = Path(__file__).with_name("page.html").read_text(encoding="utf-8")
+
+    app = FastAPI(title="xar: ask the robot", docs_url=None, redoc_url=None, openapi_url=None)
+
+    def asker_of(name: str | None):
+        if name is None:
+            if len(askers) == 1:
+                return askers[first][0]
+            raise AskError(f"this server serves {len(askers)} runs ({', '.join(askers)}); "
+                           "name one with 'run'")
+        if name not in askers:
+            raise UnknownRun(f"run {shown(name)} is not served here; served: "
+                             f"{', '.join(askers)}")
+        return askers[name][0]
+
+    def run_url(name: str, path: str) -> str:
+        return f"/runs/{quote(name)}/{quote(path)}"
+
+    @app.exception_handler(UnknownRun)
+    def _unknown_run(request: Request, exc: UnknownRun):
+        return error_reply(404, exc)
+
+    @app.exception_handler(XarError)
+    def _bad_question(request: Request, exc: XarError):
+        return error_reply(400, exc)
+
+    @app.exception_handler(RequestValidationError)
+    def _malformed(request: Request, exc: RequestValidationError):
+        return error_reply(422, validation_message(exc))
+
+    @app.exception_handler(HTTPException)
+    def _http_error(request: Request, exc: HTTPException):
+        return error_reply(exc.status_code, f"{request.url.path}: {exc.detail}")
+
+    @app.exception_handler(Exception)
+    def _bug(request: Request, exc: Exception):
+        log.exception("while answering %s", request.url.path)  # the traceback stays in the log
+        return error_reply(500, f"internal error ({type(exc).__name__}); the server log has "
+                                "the details")
+
+    @app.middleware("http")
+    async def _limit_body(request: Request, call_next):
+        size = request.headers.get("content-length", "0")
+        if not size.isdigit() or int(size) > MAX_BODY_BYTES:
+            return error_reply(413, f"a request body of {clipped(size, 20)} bytes; allowed: at "
+                                    f"most {MAX_BODY_BYTES}")
+        return await call_next(request)
+
+    @app.get("/", response_class=HTMLResponse)
+    def ask_page(run: str | None = Query(None, max_length=256)):
+        asker = asker_of(first if run is None else run)
+        config = json.dumps({"run": asker.name, "runs": list(askers), "scenarios": list(
+            asker.scenarios), "has_room": hasattr(asker, "room"),
+            "conditions": list(getattr(asker, "conditions", ()))})
+        return HTMLResponse(page.replace(PAGE_CONFIG, config.replace("<", "\\u003c")))
+
+    @app.get("/api/runs")
+    def runs():
+        return {"runs": [{"name": name, "report": run_url(name, "report.html")}
+                         for name in askers]}
+
+    @app.get("/api/room")
+    def room(run: str | None = Query(None, max_length=256),
+             scenario: str | None = Query(None, max_length=256)):
+        asker = asker_of(run)
+        if not hasattr(asker, "room"):  # the tabular studies' states are names, not cells
+            raise AskError(f"run {asker.name!r}: its study has no room to draw; ask it by text "
+                           "({\"question\": \"why ... at ...?\"})")
+        with lock:
+            return asker.room(scenario)
+
+    @app.post("/api/ask")
+    def ask(body: AskRequest):
+        asker = asker_of(body.run)
+        text = body.text()
+        with lock:
+            answer = asker.ask(text, scenario=body.scenario, condition=body.condition,
+                               session=body.session).to_dict()
+        for condition in (answer.get("conditions") or {}).values():
+            condition["panels"] = [run_url(asker.name, path) for path in condition["panels"]]
+        return {"run": asker.name, **answer}
+
+    for name, (_, folder) in askers.items():  # StaticFiles refuses paths out of the folder
+        app.mount(f"/runs/{name}", StaticFiles(directory=folder), name=f"run-{name}")
+    return app
+
+
+@contextmanager
+def running(app: FastAPI, host: str = "127.0.0.1") -> Iterator[str]:
+    """Serve ``app`` from a background thread on a free port of ``host``; yield its base URL
+    (``http://127.0.0.1:PORT``) and stop the server on leaving. For tests and benchmarks that
+    need a real server, not an in-process client."""
+    import uvicorn
+
+    server = uvicorn.Server(uvicorn.Config(app, host=host, port=0, log_level="warning"))
+    thread = threading.Thread(target=server.run, name="xar-serve", daemon=True)
+    thread.start()
+    try:
+        while not server.started:
+            if not thread.is_alive():
+                raise RuntimeError(f"the server did not start on {host}")
+            time.sleep(0.02)
+        port = server.servers[0].sockets[0].getsockname()[1]
+        yield f"http://{host}:{port}"
+    finally:
+        server.should_exit = True
+        thread.join(timeout=30)
+
+
+def serve(run_dirs: list[Path], host: str = "127.0.0.1", port: int = 8000) -> None:
+    """Open the run folders and serve them until interrupted (Ctrl-C). The port is bound
+    first, so one in use is a :class:`ServeError` of one line, not uvicorn's log."""
+    import uvicorn
+
+    app = create_app(run_dirs)
+    listening = bound_socket(host, port)
+    where, port = f"[{host}]" if ":" in host else host, listening.getsockname()[1]
+    print(f"xar serve: http://{where}:{port}/ ({len(run_dirs)} run folder"
+          f"{'s' if len(run_dirs) != 1 else ''}); Ctrl-C stops it", flush=True)
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
+    try:
+        server.run(sockets=[listening])
+    except KeyboardInterrupt:  # uvicorn re-raises the Ctrl-C it stopped on: the way to stop
+        pass
+    print("xar serve: stopped", flush=True)
+
+
+def bound_socket(host: str, port: int) -> socket.socket:
+    """A listening socket on ``host:port``, or a :class:`ServeError` saying why not."""
+    if not 0 <= port <= 65535:
+        raise ServeError(f"--port {port}: not a port; allowed: 0..65535")
+    listening = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+    listening.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn's own
+    try:
+        listening.bind((host, port))
+        listening.listen()
+    except OSError as exc:
+        listening.close()
+        hint = "; pick another with --port" if exc.errno == errno.EADDRINUSE else ""
+        raise ServeError(f"cannot listen on {host}:{port}: {exc.strerror or exc}{hint}"
+                         ) from None
+    return listening
