@@ -116,7 +116,7 @@ def _analyze(args) -> int:
 
 
 def _ask(args) -> int:
-    from xar_pipeline.ask import AskError, open_run
+    from xar_pipeline.ask import open_run
 
     asker = open_run(args.run)
     if args.question is not None:
@@ -130,7 +130,7 @@ def _ask(args) -> int:
         try:
             _print_answer(asker.ask(line.strip(), args.scenario, args.condition, args.session),
                           args.json)
-        except AskError as exc:
+        except XarError as exc:  # a refused question: said, and the next one asked
             print(f"xar: error: {exc}", file=sys.stderr)
             failed += 1
         sys.stdout.flush()

@@ -10,26 +10,20 @@ import pytest
 
 from xar_pipeline.ask import AskError, open_run, parse_question, question_text
 from xar_pipeline.envs.keydoor import KeyDoorLayout
+from xar_pipeline.errors import XarError
 from xar_pipeline.present.conditions import CONDITIONS
 from xar_pipeline.run import load_manifest, run_experiment
 
 from tests.cli import xar
-from tests.tiny_manifest import TINY, write_tiny
 
 ROOM = KeyDoorLayout(5, ((1, 1),), (2, 2))  # the tiny manifest's scenario room
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 
 
-@pytest.fixture(scope="module")
-def keydoor_run(tmp_path_factory):
-    root = tmp_path_factory.mktemp("ask")
-    run_experiment(load_manifest(write_tiny(root / "tiny.yaml")), root / "out", log=lambda m: None)
-    return root / "out"
-
-
 @pytest.fixture
-def run_copy(keydoor_run, tmp_path):
-    return Path(shutil.copytree(keydoor_run, tmp_path / "out"))
+def run_copy(tiny_run, tmp_path):
+    """A copy of the tiny key/door run (conftest.py): asking writes into the run folder."""
+    return Path(shutil.copytree(tiny_run, tmp_path / "out"))
 
 
 # -- the question grammar ------------------------------------------------------------------
@@ -195,3 +189,57 @@ def test_the_pet_robot_answers_with_its_survival_reasons(tmp_path):
     assert asker.ask(f"why {said['action']} at {state}?").cost == said["cost"]
     with pytest.raises(AskError, match="action 'sleep' does not exist"):
         asker.ask(f"why sleep at {state}?")
+
+
+def test_asked_from_the_scenario_s_own_state_the_robot_explains_as_the_run_did(run_copy):
+    results = json.loads((run_copy / "results.json").read_text())
+    run_scenes = results["scenarios"][0]["scenes"]
+    answer = open_run(run_copy).ask("why forward at (1,3) facing north?")  # the query state
+    asked = [s.to_dict() for s in answer.scenes]
+    assert len(asked) == len(run_scenes)
+    for mine, run in zip(asked, run_scenes):
+        assert mine.pop("monte_carlo") is None  # an answer has no Monte Carlo check
+        run.pop("monte_carlo")
+        # the policy's float32 probabilities can differ in the last bit with their batch
+        assert mine.pop("importance_policy") == pytest.approx(run.pop("importance_policy"),
+                                                              abs=1e-6)
+        assert mine == run
+
+
+def test_a_question_that_fails_is_not_part_of_the_session(run_copy):
+    shutil.rmtree(run_copy / "world_models")
+    with pytest.raises(XarError, match="learned.graphml"):
+        open_run(run_copy).ask("why not left at (1,2) facing north?", session="s")
+    assert not (run_copy / "ask" / "s" / "session.json").exists()
+
+
+@pytest.mark.parametrize("content", ['{"questions": [1]}', '{"questions": [{"scenario": "a"}]}',
+                                     '{"questions": [{"text": "hello", "scenario": "a"}]}',
+                                     '{"questions": [{"text": "why left at (1,2)?", '
+                                     '"scenario": "gone"}]}', "[]", "{"])
+def test_a_damaged_session_is_one_line_and_stays_as_it_was(run_copy, content):
+    path = run_copy / "ask" / "s" / "session.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(content)
+    with pytest.raises(AskError, match="session.json: not a session of this run .*delete it"):
+        open_run(run_copy).ask("why not left at (1,2) facing north?", session="s")
+    assert path.read_text() == content
+
+
+def test_the_direct_answer_names_what_is_ahead():
+    from xar_pipeline.ask.keydoor import _action_words
+
+    assert _action_words(ROOM, (1, 2, 3, 0, 0), "pickup") == "pick up the key ahead"
+    assert _action_words(ROOM, (1, 3, 0, 0, 0), "open") == "try to open (the wall ahead)"
+    assert _action_words(ROOM, (1, 2, 0, 1, 0), "open") == "open the door ahead"
+    assert _action_words(ROOM, (1, 2, 0, 0, 0), "forward") == "go forward (into the door ahead)"
+    assert _action_words(ROOM, (1, 3, 3, 0, 0), "forward") == "go forward"
+
+
+def test_the_grid_world_s_choice_is_the_run_s_in_every_cell(grid_run):
+    asker = open_run(grid_run)
+    greedy = json.loads((grid_run / "results.json").read_text())["policy"]["greedy_actions"]
+    for task, actions in greedy.items():
+        for state, action in actions.items():
+            answer = asker.ask(f"why {action} at {state}?", scenario=task)
+            assert not answer.sentence.startswith("I do not"), (task, state, answer.sentence)

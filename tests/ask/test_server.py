@@ -130,6 +130,12 @@ def test_a_body_that_is_not_a_question_is_one_line(client, content, content_type
     assert says in assert_refused(reply)
 
 
+def test_a_chunked_body_is_refused_for_its_unknown_length(client):
+    chunks = (part for part in [b'{"question": ', json.dumps(GOOD_QUESTION).encode(), b"}"])
+    reply = client.post("/api/ask", content=chunks, headers={"content-type": "application/json"})
+    assert "Content-Length" in assert_refused(reply, 411)
+
+
 @pytest.mark.parametrize("url, status", [
     ("/api/room?run=nope", 404),
     ("/?run=nope", 404),
@@ -170,9 +176,12 @@ def test_several_runs_are_told_apart_by_name(served_run, tmp_path):
 @pytest.mark.parametrize("folders, says", [
     (["missing"], "no such run folder"),
     (["tiny", "tiny"], "two run folders are named 'tiny'"),
+    (["a b"], "is not one; allowed: letters, digits"),  # a run's name is part of its URLs
     ([], "no run folder"),
 ])
 def test_a_folder_that_cannot_be_served_is_an_ask_error(served_run, tmp_path, folders, says):
+    if "a b" in folders:
+        shutil.copytree(served_run, tmp_path / "a b")
     paths = [served_run if name == "tiny" else tmp_path / name for name in folders]
     with pytest.raises(AskError, match=says):
         create_app(paths)

@@ -18,12 +18,15 @@ Nothing is trained, and nothing the run wrote is changed.
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import re
+import shutil
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from xar_pipeline._files import write_json
 from xar_pipeline.agents.evaluate import RememberedPolicy, plan
@@ -34,6 +37,7 @@ from xar_pipeline.envs.keydoor import (
     DIRECTION_NAMES,
     KeyDoorDynamics,
     KeyDoorLayout,
+    ahead_of,
     cell_at,
     state_label,
 )
@@ -41,8 +45,9 @@ from xar_pipeline.errors import XarError, shown
 from xar_pipeline.importance import explain_plan
 from xar_pipeline.present import explain_scenario
 from xar_pipeline.present.conditions import CONDITIONS
-from xar_pipeline.run.seeds import derive
+from xar_pipeline.run.seeds import Seeds, derive
 from xar_pipeline.settings import process_settings
+from xar_pipeline.studies.keydoor.run import SEEDS
 from xar_pipeline.studies.keydoor.views import model_view, scenario_rewards, subjective_view
 from xar_pipeline.user_model import CandidateMaps
 from xar_pipeline.world_model import enumerate_world_model, load_world_model
@@ -86,9 +91,10 @@ class Answer:
                   if name != self.condition]
         if self.user_model is not None:
             found = self.user_model["estimate"]
-            lines.append(f"your map, as I estimate it ({self.user_model['method']}, from "
+            lines.append(f"your map, as I estimate it ({self.user_model['method']}, from the "
                          f"{len(self.user_model['queries'])} question(s) of session "
-                         f"{self.session!r}): keys at {found['keys']}, door at {found['door']}"
+                         f"{self.session!r} that said what you expected here): keys at "
+                         f"{found['keys']}, door at {found['door']}"
                          + (" (the room as it is)" if self.user_model["same_as_robot"] else ""))
         return lines
 
@@ -166,34 +172,45 @@ class KeyDoorAsker:
         session = _session_name(session or DEFAULT_SESSION)
         room = self.manifest.layout(spec).room
         question = parse_question(text, room)
-        steps = plan(lambda: self.manifest.make_env([room]), self.agent, question.state,
-                     derive(self.manifest.seed, 1))
-        if steps is None:
-            raise AskError(f"the robot finds no way to the goal from {state_label(question.state)}"
-                           ", so it has no plan to explain")
-        asked = self._record(session, spec.id, question)
-        user = self._user_model(spec, room, asked)
-        scenes = explain_plan(steps, self.agent, subjective_view(room, self._observation),
-                              self._ideal_model(room), ACTION_NAMES,
-                              scenario_rewards(self.manifest.make_env([room])),
-                              dataclasses.replace(self.manifest.importance,
-                                                  monte_carlo_rollouts=0),
-                              derive(self.manifest.seed, 2))
-        number = len(self._session(session)["questions"])
-        folder = self.run / ASK_FOLDER / session / str(number)
-        user_view = None if user is None else model_view(
-            enumerate_world_model(KeyDoorDynamics(user["room"])), user["room"],
-            self._observation)
-        explanations = explain_scenario(
-            scenes, room, model_view(self._learned_model(room), room, self._observation),
-            model_view(self._ideal_model(room), room, self._observation), user_view,
-            spec.locations, folder, derive(self.manifest.seed, 3))
+        # The run's own seeds, stage by stage: asked from a scenario's query state, the robot
+        # plans and explains as the run did.
+        seeds = Seeds(self.manifest.seed, SEEDS)
+        with _one_at_a_time(self.run / ASK_FOLDER / session):  # across processes too
+            earlier = self._session(session)
+            number = len(earlier) + 1
+            steps = plan(lambda: self.manifest.make_env([room]), self.agent, question.state,
+                         seeds["importance"])
+            if steps is None:
+                raise AskError(f"the robot finds no way to the goal from "
+                               f"{state_label(question.state)}, so it has no plan to explain")
+            asked = [q.expected for q in [*self._questions(earlier, spec.id), question]
+                     if q.expected is not None]
+            user = self._user_model(spec, room, asked, seeds["user_model"])
+            scenes = explain_plan(steps, self.agent, subjective_view(room, self._observation),
+                                  self._ideal_model(room), ACTION_NAMES,
+                                  scenario_rewards(self.manifest.make_env([room])),
+                                  dataclasses.replace(self.manifest.importance,
+                                                      monte_carlo_rollouts=0),
+                                  seeds["importance"])
+            folder = self.run / ASK_FOLDER / session / str(number)
+            shutil.rmtree(folder, ignore_errors=True)  # a session started anew reuses numbers
+            user_view = None if user is None else model_view(
+                enumerate_world_model(KeyDoorDynamics(user["room"])), user["room"],
+                self._observation)
+            explanations = explain_scenario(
+                scenes, room, model_view(self._learned_model(room), room, self._observation),
+                model_view(self._ideal_model(room), room, self._observation), user_view,
+                spec.locations, folder,
+                derive(seeds["present"], self.scenarios.index(spec.id)))
+            # written last: a question the robot could not answer is not part of the session
+            write_json(self.run / ASK_FOLDER / session / SESSION_FILE, {"questions": [
+                *earlier, {"text": question.text, "scenario": spec.id}]})
         conditions = {name: {"text": explanation.text,
                              "panels": [str(p.relative_to(self.run)) for p in
                                         explanation.panel_paths]}
                       for name, (explanation, _) in explanations.items()}
         return Answer(question, spec.id, session, number, condition,
-                      _direct(question, steps[0].action), tuple(steps), tuple(scenes),
+                      _direct(room, question, steps[0].action), tuple(steps), tuple(scenes),
                       conditions, None if user is None else user["record"],
                       time.perf_counter() - started)
 
@@ -225,7 +242,7 @@ class KeyDoorAsker:
                                                                 state_label=state_label)
         return self._ideal[room.layout_id]
 
-    def _user_model(self, spec, room: KeyDoorLayout, asked: list) -> dict | None:
+    def _user_model(self, spec, room: KeyDoorLayout, asked: list, seed: int) -> dict | None:
         """The estimate of the user's map from the session's queries in this scenario, by the
         run's method; None while they have said nothing of what they expected."""
         if not asked:
@@ -233,8 +250,7 @@ class KeyDoorAsker:
         family = spec.user_model.family if spec.user_model is not None else "key"
         if spec.id not in self._candidates:
             self._candidates[spec.id] = CandidateMaps(
-                room, self._learned_model(room), family, self.manifest.user_model,
-                derive(self.manifest.seed, 4))
+                room, self._learned_model(room), family, self.manifest.user_model, seed)
         maps = self._candidates[spec.id]
         estimate = maps.estimate(asked)
         found = estimate.candidates[estimate.estimated].room
@@ -247,29 +263,41 @@ class KeyDoorAsker:
                            ("and_search", estimate.and_search)) if i is not None},
             "n_candidates": len(estimate.candidates)}}
 
-    def _session(self, session: str) -> dict:
+    def _session(self, session: str) -> list[dict]:
+        """The session's earlier questions, each ``{"text", "scenario"}``, checked: a file
+        xar did not write is one line naming it."""
         path = self.run / ASK_FOLDER / session / SESSION_FILE
         if not path.is_file():
-            return {"questions": []}
+            return []
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-            if not isinstance(data.get("questions"), list):
-                raise ValueError("no list of questions")
-            return data
-        except (OSError, ValueError, AttributeError) as exc:
-            raise AskError(f"{path}: not a session xar wrote ({exc}); delete it to start the "
+            entries = json.loads(path.read_text(encoding="utf-8"))["questions"]
+            if not isinstance(entries, list) or not all(
+                    isinstance(e, dict) and isinstance(e.get("text"), str)
+                    and isinstance(e.get("scenario"), str) for e in entries):
+                raise ValueError("each question must be {text, scenario}")
+            self._questions(entries, None)  # every one still reads in its room
+            return entries
+        except (OSError, ValueError, KeyError, TypeError, AskError) as exc:
+            raise AskError(f"{path}: not a session of this run ({exc}); delete it to start the "
                            "session anew") from None
 
-    def _record(self, session: str, scenario: str, question: Question) -> list:
-        """Add ``question`` to the session (written atomically) and return the queries the
-        user model learns from: what the user expected, in this scenario, so far."""
-        data = self._session(session)
-        data["questions"].append({"text": question.text, "scenario": scenario})
-        write_json(self.run / ASK_FOLDER / session / SESSION_FILE, data)
-        room = self.manifest.layout(self._scenarios[scenario]).room
-        asked = [parse_question(q["text"], room) for q in data["questions"]
-                 if q.get("scenario") == scenario]
-        return [q.expected for q in asked if q.expected is not None]
+    def _questions(self, entries: list[dict], scenario: str | None) -> list[Question]:
+        """The questions of ``entries`` asked in ``scenario`` (None: all), read again."""
+        return [parse_question(e["text"], self.manifest.layout(self._scenario(e["scenario"])).room)
+                for e in entries if scenario is None or e["scenario"] == scenario]
+
+
+@contextmanager
+def _one_at_a_time(folder: Path) -> Iterator[None]:
+    """Hold the session folder's lock: its questions are numbered and written by one answer
+    at a time, whichever process asks (``xar ask`` beside ``xar serve``)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def _load_agent(manifest, path: Path, algorithm: str):
@@ -290,22 +318,34 @@ def _load_agent(manifest, path: Path, algorithm: str):
                        ) from None
 
 
-#: an action in the words of a direct answer ("I would not go forward there; I would turn left.")
-ACTION_WORDS = {"forward": "go forward", "left": "turn left", "right": "turn right",
-                "pickup": "pick up what is ahead", "open": "open the door ahead"}
-
-
-def _direct(question: Question, first: str) -> str:
+def _direct(room: KeyDoorLayout, question: Question, first: str) -> str:
     """One sentence that answers the question's own words: what the robot does there."""
-    does, asked = ACTION_WORDS[first], ACTION_WORDS[question.action]
+    state = question.state
+    does, asked = _action_words(room, state, first), _action_words(room, state, question.action)
     if question.kind == "why_not":
         if first == question.action:
             return f"I would {asked} there: that is my first step."
         return f"I would not {asked} there; I would {does}."
     if first == question.action:
-        other = f", not {ACTION_WORDS[question.rather_than]}" if question.rather_than else ""
+        other = (f", not {_action_words(room, state, question.rather_than)}"
+                 if question.rather_than else "")
         return f"I {asked} there{other}."
     return f"I would not {asked} there; I would {does}."
+
+
+def _action_words(room: KeyDoorLayout, state, action: str) -> str:
+    """``action`` in ``state`` as a direct answer says it, naming what is ahead."""
+    ahead = cell_at(room, state, *ahead_of(state))
+    if action in ("left", "right"):
+        return f"turn {action}"
+    if action == "forward":
+        return "go forward" if ahead in ("empty", "goal", "open_door") else \
+            f"go forward (into the {ahead.replace('_', ' ')} ahead)"
+    if action == "pickup":
+        return "pick up the key ahead" if ahead == "key" and not state[3] else \
+            f"try to pick up (the {ahead.replace('empty', 'floor').replace('_', ' ')} ahead)"
+    return "open the door ahead" if ahead == "door" and state[3] else \
+        f"try to open (the {ahead.replace('empty', 'floor').replace('_', ' ')} ahead)"
 
 
 def _cell_kind(room: KeyDoorLayout, x: int, y: int) -> str:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import errno
 import json
 import logging
+import re
 import socket
 import threading
 import time
@@ -29,6 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, model_
 from starlette.exceptions import HTTPException
 
 from xar_pipeline.ask import AskError, open_run, question_text
+from xar_pipeline.config import FILE_NAME
 from xar_pipeline.errors import XarError, clipped, shown
 
 #: Bodies larger than this are refused before they are parsed: a question is about 300 bytes.
@@ -135,6 +137,9 @@ def create_app(run_dirs: list[Path]) -> FastAPI:
     askers = {}
     for run_dir in run_dirs:
         asker = open_run(Path(run_dir))
+        if not re.fullmatch(FILE_NAME["pattern"], asker.name):  # it is part of every URL
+            raise AskError(f"{run_dir}: a run served is addressed by its folder's name, and "
+                           f"{asker.name!r} is not one; allowed: letters, digits, _ and -")
         if asker.name in askers:
             raise AskError(f"two run folders are named {asker.name!r}; each run is addressed by "
                            "its folder's name, so rename one")
@@ -177,12 +182,16 @@ def create_app(run_dirs: list[Path]) -> FastAPI:
 
     @app.exception_handler(Exception)
     def _bug(request: Request, exc: Exception):
-        log.exception("while answering %s", request.url.path)  # the traceback stays in the log
+        # the traceback stays in the log (handlers run after the exception is handled)
+        log.error("while answering %s", request.url.path, exc_info=exc)
         return error_reply(500, f"internal error ({type(exc).__name__}); the server log has "
                                 "the details")
 
     @app.middleware("http")
     async def _limit_body(request: Request, call_next):
+        if "transfer-encoding" in request.headers:  # a chunked body has no length to check
+            return error_reply(411, "send the body with a Content-Length (at most "
+                                    f"{MAX_BODY_BYTES} bytes), not chunked")
         size = request.headers.get("content-length", "0")
         if not size.isdigit() or int(size) > MAX_BODY_BYTES:
             return error_reply(413, f"a request body of {clipped(size, 20)} bytes; allowed: at "

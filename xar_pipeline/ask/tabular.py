@@ -107,11 +107,13 @@ def _parse(text: str) -> tuple[str, str, str]:
 class _GridTables:
     """One grid-world task's tables: any cell and action answered by the study's explainer.
 
-    results.json leaves a pair never tried empty (None) in every table: such an action gets
-    Q = -inf (the robot never chose it) and is answered "never tried", as in the run."""
+    results.json leaves a pair never tried empty (None) in every table: its Q is then still
+    the agent's initial Q (0, the grid world's ``TabularAgent``), and its answer "never tried",
+    as in the run. The run's greedy actions check that the tables are read as it read them."""
 
-    def __init__(self, tables: dict):
+    def __init__(self, tables: dict, greedy: dict):
         self.q = tables["q_values"]
+        self.greedy = greedy
         self.p = {m: tables[m] for m in ("memory", "learning", "introspection")}
         self.states = tuple(self.q)
         self.actions = tuple(next(iter(self.q.values())))
@@ -126,9 +128,13 @@ class _GridTables:
             return np.array([empty if table[state][a] is None else table[state][a]
                              for a in names], dtype=float)
 
-        known = tabular.Known(row(self.q, -np.inf), {m: row(t, 0.0) for m, t in self.p.items()},
+        known = tabular.Known(row(self.q, 0.0), {m: row(t, 0.0) for m, t in self.p.items()},
                               np.array([self.p["memory"][state][a] is not None for a in names]))
         chosen = tabular.explain(known, VOCABULARY, f"at {state}").action
+        if chosen != self.greedy.get(state, chosen):
+            raise AskError(f"state {state!r}: the run's tables give action {chosen!r} where the "
+                           f"run chose {self.greedy[state]!r}; its results.json is not one this "
+                           "xar reads")
         asked = None if action == chosen else names.index(action)
         found = tabular.explain(known, VOCABULARY, f"at {state}", asked).to_dict()
         if action == chosen:
@@ -170,7 +176,9 @@ def _said(answer: dict, by_method_key: str, method: str, contradicts: bool, pref
 def _scenario_tables(study: str, results: dict, run: Path) -> dict:
     try:
         if study == "gridworld":
-            return {task: _GridTables(tables) for task, tables in results["success"].items()}
+            greedy = results["policy"].get("greedy_actions", {})
+            return {task: _GridTables(tables, greedy.get(task, {}))
+                    for task, tables in results["success"].items()}
         if study == "aibo_survival":
             return {"survival": _PetAnswers(results["explanations"])}
         return {user: _PetAnswers(found["explanations"])
