@@ -1,4 +1,4 @@
-"""One tiny key/door run for the ask server's tests, trained once per test session."""
+"""The finished runs the ask tests ask, each made once per test session."""
 
 import shutil
 from pathlib import Path
@@ -26,3 +26,15 @@ def tiny_run(tmp_path_factory) -> Path:
 def served_run(tiny_run, tmp_path_factory) -> Path:
     """This module's own copy of the tiny run (questions write their panels into it)."""
     return Path(shutil.copytree(tiny_run, tmp_path_factory.mktemp("served") / "tiny"))
+
+
+@pytest.fixture(scope="session")
+def grid_run(tmp_path_factory) -> Path:
+    """A finished tiny grid-world run: a study whose states are cells named in text (asking
+    it writes nothing)."""
+    from tests.test_cli_gridworld import TINY as GRID, write
+
+    root = tmp_path_factory.mktemp("ask-grid")
+    run_experiment(load_manifest(write(root / "grid.yaml", GRID)), root / "grid",
+                   log=lambda m: None)
+    return root / "grid"

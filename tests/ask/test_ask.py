@@ -147,16 +147,6 @@ def test_xar_ask_prints_the_answer_or_one_line(run_copy):
 
 # -- the grid world and the pet robot --------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def grid_run(tmp_path_factory):
-    from tests.test_cli_gridworld import TINY as GRID, write
-
-    root = tmp_path_factory.mktemp("grid")
-    run_experiment(load_manifest(write(root / "grid.yaml", GRID)), root / "out",
-                   log=lambda m: None)
-    return root / "out"
-
-
 def test_the_grid_world_answers_with_its_probabilities_of_success(grid_run):
     asker = open_run(grid_run)
     assert asker.scenarios == ("deterministic", "stochastic")

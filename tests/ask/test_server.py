@@ -18,7 +18,6 @@ from fastapi.testclient import TestClient
 from tests.ask.conftest import GOOD_QUESTION, GOOD_STATE
 from xar_pipeline.ask import AskError, question_text
 from xar_pipeline.ask.server import MAX_BODY_BYTES, ServeError, bound_socket, create_app
-from xar_pipeline.run import load_manifest, run_experiment
 
 
 @pytest.fixture(scope="module")
@@ -229,17 +228,6 @@ def test_xar_serve_serves_until_interrupted(served_run):
     assert out.splitlines() == [f"xar serve: http://127.0.0.1:{port}/ (1 run folder); Ctrl-C "
                                 "stops it", "xar serve: stopped"]
     assert "Traceback" not in err
-
-
-@pytest.fixture(scope="module")
-def grid_run(tmp_path_factory):
-    """A finished tiny grid-world run: a study whose states are cells named in text."""
-    from tests.test_cli_gridworld import TINY as GRID, write
-
-    root = tmp_path_factory.mktemp("grid")
-    run_experiment(load_manifest(write(root / "grid.yaml", GRID)), root / "grid",
-                   log=lambda m: None)
-    return root / "grid"
 
 
 def test_a_tabular_run_is_asked_by_text(grid_run):
