@@ -216,14 +216,26 @@ def test_a_damaged_session_is_one_line_and_stays_as_it_was(run_copy, content):
     assert path.read_text() == content
 
 
-def test_the_direct_answer_names_what_is_ahead():
-    from xar_pipeline.ask.keydoor import _action_words
+def test_the_direct_answer_says_why_an_action_would_change_nothing():
+    from xar_pipeline.ask.keydoor import _direct
+    from xar_pipeline.ask.questions import Question
 
-    assert _action_words(ROOM, (1, 2, 3, 0, 0), "pickup") == "pick up the key ahead"
-    assert _action_words(ROOM, (1, 3, 0, 0, 0), "open") == "try to open (the wall ahead)"
-    assert _action_words(ROOM, (1, 2, 0, 1, 0), "open") == "open the door ahead"
-    assert _action_words(ROOM, (1, 2, 0, 0, 0), "forward") == "go forward (into the door ahead)"
-    assert _action_words(ROOM, (1, 3, 3, 0, 0), "forward") == "go forward"
+    def direct(kind, state, asked, first):
+        return _direct(ROOM, Question(kind, state, asked), first)
+
+    assert direct("why_not", (1, 2, 3, 0, 0), "forward", "pickup") == (
+        "I would pick up the key there, not go forward: the key ahead is in the way.")
+    assert direct("why_not", (1, 3, 0, 0, 0), "open", "left") == (
+        "I would turn left there, not open: there is no door ahead.")
+    assert direct("why_not", (1, 2, 0, 0, 0), "open", "left") == (
+        "I would turn left there, not open the door: I have no key.")
+    assert direct("why_not", (1, 2, 0, 1, 0), "pickup", "open") == (
+        "I would open the door there, not pick up: I already hold a key.")
+    assert direct("why_not", (1, 3, 3, 0, 0), "left", "forward") == (
+        "I would go forward there, not turn left.")
+    assert direct("why_not", (1, 3, 3, 0, 0), "forward", "forward") == (
+        "I would go forward there: that is my first step.")
+    assert direct("why", (1, 2, 3, 0, 0), "pickup", "pickup") == "I pick up the key there."
 
 
 def test_the_grid_world_s_choice_is_the_run_s_in_every_cell(grid_run):

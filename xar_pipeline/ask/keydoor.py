@@ -319,33 +319,48 @@ def _load_agent(manifest, path: Path, algorithm: str):
 
 
 def _direct(room: KeyDoorLayout, question: Question, first: str) -> str:
-    """One sentence that answers the question's own words: what the robot does there."""
-    state = question.state
-    does, asked = _action_words(room, state, first), _action_words(room, state, question.action)
-    if question.kind == "why_not":
-        if first == question.action:
-            return f"I would {asked} there: that is my first step."
-        return f"I would not {asked} there; I would {does}."
-    if first == question.action:
-        other = (f", not {_action_words(room, state, question.rather_than)}"
-                 if question.rather_than else "")
-        return f"I {asked} there{other}."
-    return f"I would not {asked} there; I would {does}."
+    """One sentence that answers the question's own words: what the robot does there, and,
+    for an action that would change nothing there, why not."""
+    state, asked = question.state, question.action
+    if first == asked:
+        if question.kind == "why_not":
+            return f"I would {_action_words(room, state, asked)} there: that is my first step."
+        other = question.rather_than
+        return (f"I {_action_words(room, state, asked)} there"
+                + (f", not {_action_words(room, state, other)}" if other else "") + ".")
+    futile = _futile(room, state, asked)
+    return (f"I would {_action_words(room, state, first)} there, not "
+            f"{_action_words(room, state, asked)}" + (f": {futile}." if futile else "."))
 
 
 def _action_words(room: KeyDoorLayout, state, action: str) -> str:
-    """``action`` in ``state`` as a direct answer says it, naming what is ahead."""
+    """``action`` in ``state`` as a direct answer says it ("pick up the key", "open")."""
     ahead = cell_at(room, state, *ahead_of(state))
     if action in ("left", "right"):
         return f"turn {action}"
     if action == "forward":
-        return "go forward" if ahead in ("empty", "goal", "open_door") else \
-            f"go forward (into the {ahead.replace('_', ' ')} ahead)"
+        return "go forward"
     if action == "pickup":
-        return "pick up the key ahead" if ahead == "key" and not state[3] else \
-            f"try to pick up (the {ahead.replace('empty', 'floor').replace('_', ' ')} ahead)"
-    return "open the door ahead" if ahead == "door" and state[3] else \
-        f"try to open (the {ahead.replace('empty', 'floor').replace('_', ' ')} ahead)"
+        return "pick up the key" if ahead == "key" else "pick up"
+    return "open the door" if ahead in ("door", "open_door") else "open"
+
+
+def _futile(room: KeyDoorLayout, state, action: str) -> str | None:
+    """Why ``action`` would change nothing in ``state`` (None if it would)."""
+    ahead = cell_at(room, state, *ahead_of(state)).replace("_", " ")
+    holding = bool(state[3])
+    if action == "forward" and ahead in ("wall", "door", "key"):
+        return f"the {ahead} ahead is in the way"
+    if action == "pickup" and (holding or ahead != "key"):
+        return "I already hold a key" if holding else "there is no key ahead"
+    if action == "open":
+        if ahead == "open door":
+            return "the door ahead is already open"
+        if ahead != "door":
+            return "there is no door ahead"
+        if not holding:
+            return "I have no key"
+    return None
 
 
 def _cell_kind(room: KeyDoorLayout, x: int, y: int) -> str:
