@@ -454,7 +454,7 @@ def egocentric_images(layout: KeyDoorLayout) -> Callable[[State], np.ndarray]:
     (MiniGrid's 7 x 7 x 3 view, a carried key in the agent's cell), from one env of its own."""
     room = layout.room
     env = KeyDoorEnv(size=room.size, layouts=[room], observation="egocentric")
-    return lambda state: env.observe(state, room)
+    return env.observe  # the env's one room: no layout to switch to (and check) per view
 
 
 def state_label(state: State) -> str:

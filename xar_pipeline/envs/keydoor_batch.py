@@ -13,7 +13,7 @@ world models are built from.
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -22,8 +22,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from xar_pipeline.envs.keydoor import (
     ACTION_NAMES,
     DIRECTION_VECTORS,
-    KeyDoorEnv,
     KeyDoorLayout,
+    egocentric_images,
     goal_reward,
     keydoor_spaces,
 )
@@ -74,7 +74,7 @@ class KeyDoorBatch:
         self.states = np.tile(np.array(self.layouts[0].start_states()[0], dtype=np.int64), (n, 1))
         self.step_count = np.zeros(n, dtype=np.int64)
         # egocentric views come from MiniGrid's renderer, one env per room (each caches its views)
-        self._view_envs: dict[int, KeyDoorEnv] = {}
+        self._view_envs: dict[int, Callable[[State], np.ndarray]] = {}
 
     def __len__(self) -> int:
         return len(self.states)
@@ -159,8 +159,9 @@ class KeyDoorBatch:
     def observe(self, rows: np.ndarray) -> np.ndarray:
         """The observations of ``rows``, as :meth:`KeyDoorEnv.observe` gives them."""
         if self.observation == "egocentric":
-            return np.stack([self._view_env(int(self.room[r])).observe(self.state(r))
-                             for r in np.atleast_1d(rows)])
+            rows = np.atleast_1d(rows)
+            return np.stack([self._images(int(room))(state) for room, state in
+                             zip(self.room[rows], self.states_of(rows))])
         states, room = self.states[rows], self.room[rows]
         x, y, key_taken = states[:, 0], states[:, 1], states[:, 3]
         keys = self.keys[room]
@@ -172,11 +173,9 @@ class KeyDoorBatch:
         return np.stack([key_x, key_y, door[:, 0], door[:, 1], x, y, states[:, 2],
                          held, states[:, 4]], axis=1).astype(np.float32)
 
-    def _view_env(self, room: int) -> KeyDoorEnv:
+    def _images(self, room: int) -> Callable[[State], np.ndarray]:
         if room not in self._view_envs:
-            layout = self.layouts[room]
-            self._view_envs[room] = KeyDoorEnv(size=self.size, layouts=[layout],
-                                               observation="egocentric")
+            self._view_envs[room] = egocentric_images(self.layouts[room])
         return self._view_envs[room]
 
 
