@@ -148,7 +148,8 @@ class KeyDoorAsker:
         spec = self._scenario(scenario)
         layout = self.manifest.layout(spec)
         room, start = layout.room, layout.start_states()[0]
-        cells = [[_cell_kind(room, x, y) for x in range(room.size)] for y in range(room.size)]
+        cells = [[cell_at(room, start, x, y).replace("empty", "floor") for x in range(room.size)]
+                 for y in range(room.size)]
         return {"run": self.name, "scenario": spec.id, "scenarios": list(self.scenarios),
                 "size": room.size, "cells": cells, "start": list(start[:3]),
                 "actions": list(ACTION_NAMES), "directions": list(DIRECTION_NAMES),
@@ -176,15 +177,15 @@ class KeyDoorAsker:
         # plans and explains as the run did.
         seeds = Seeds(self.manifest.seed, SEEDS)
         with _one_at_a_time(self.run / ASK_FOLDER / session):  # across processes too
-            earlier = self._session(session)
+            earlier, read = self._session(session)
             number = len(earlier) + 1
             steps = plan(lambda: self.manifest.make_env([room]), self.agent, question.state,
                          seeds["importance"])
             if steps is None:
                 raise AskError(f"the robot finds no way to the goal from "
                                f"{state_label(question.state)}, so it has no plan to explain")
-            asked = [q.expected for q in [*self._questions(earlier, spec.id), question]
-                     if q.expected is not None]
+            asked = [q.expected for e, q in [*zip(earlier, read), (None, question)]
+                     if (e is None or e["scenario"] == spec.id) and q.expected is not None]
             user = self._user_model(spec, room, asked, seeds["user_model"])
             scenes = explain_plan(steps, self.agent, subjective_view(room, self._observation),
                                   self._ideal_model(room), ACTION_NAMES,
@@ -263,28 +264,23 @@ class KeyDoorAsker:
                            ("and_search", estimate.and_search)) if i is not None},
             "n_candidates": len(estimate.candidates)}}
 
-    def _session(self, session: str) -> list[dict]:
-        """The session's earlier questions, each ``{"text", "scenario"}``, checked: a file
-        xar did not write is one line naming it."""
+    def _session(self, session: str) -> tuple[list[dict], list[Question]]:
+        """The session's earlier questions, each ``{"text", "scenario"}``, and each read again
+        in its scenario's room; a file xar did not write is one line naming it."""
         path = self.run / ASK_FOLDER / session / SESSION_FILE
         if not path.is_file():
-            return []
+            return [], []
         try:
             entries = json.loads(path.read_text(encoding="utf-8"))["questions"]
             if not isinstance(entries, list) or not all(
                     isinstance(e, dict) and isinstance(e.get("text"), str)
                     and isinstance(e.get("scenario"), str) for e in entries):
                 raise ValueError("each question must be {text, scenario}")
-            self._questions(entries, None)  # every one still reads in its room
-            return entries
+            return entries, [parse_question(e["text"], self.manifest.layout(
+                self._scenario(e["scenario"])).room) for e in entries]
         except (OSError, ValueError, KeyError, TypeError, AskError) as exc:
             raise AskError(f"{path}: not a session of this run ({exc}); delete it to start the "
                            "session anew") from None
-
-    def _questions(self, entries: list[dict], scenario: str | None) -> list[Question]:
-        """The questions of ``entries`` asked in ``scenario`` (None: all), read again."""
-        return [parse_question(e["text"], self.manifest.layout(self._scenario(e["scenario"])).room)
-                for e in entries if scenario is None or e["scenario"] == scenario]
 
 
 @contextmanager
@@ -361,11 +357,6 @@ def _futile(room: KeyDoorLayout, state, action: str) -> str | None:
         if not holding:
             return "I have no key"
     return None
-
-
-def _cell_kind(room: KeyDoorLayout, x: int, y: int) -> str:
-    kind = cell_at(room, room.start_states()[0], x, y)
-    return "floor" if kind == "empty" else kind
 
 
 def _checked(value: str, allowed, field: str) -> str:
