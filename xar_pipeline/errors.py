@@ -54,3 +54,15 @@ class QueryError(XarError):
 
 class AnswersError(XarError):
     """A user-study answers file (``xar analyze``) has a missing column or a malformed row."""
+
+
+def short_text(value, what: str, limit: int, allowed: str, error: type[XarError]) -> str:
+    """``value`` if it is a text of at most ``limit`` characters (checked before any pattern
+    reads it), else ``error``: "``what`` <value>: a <type>, not a text; allowed: ``allowed``",
+    or "...: too long; allowed: at most ``limit`` characters"."""
+    if not isinstance(value, str):
+        raise error(f"{what} {shown(value)}: a {type(value).__name__}, not a text; allowed: "
+                    f"{allowed}")
+    if len(value) > limit:
+        raise error(f"{what} {shown(value)}: too long; allowed: at most {limit} characters")
+    return value

@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass
 
 from xar_pipeline.envs.keydoor import ACTION_NAMES, DIRECTION_NAMES, KeyDoorLayout
-from xar_pipeline.errors import QueryError, XarError, shown
+from xar_pipeline.errors import QueryError, XarError, short_text, shown
 from xar_pipeline.types import State
 from xar_pipeline.user_model.cav import MAX_QUERY_LENGTH, Query, parse_query
 
@@ -65,12 +65,7 @@ def parse_question(text: str, room: KeyDoorLayout) -> Question:
     """Read ``text`` (see the module docstring); a question that is malformed, names an
     action that does not exist or a state that cannot occur in ``room`` is an
     :class:`AskError` saying so."""
-    if not isinstance(text, str):
-        raise AskError(f"question {shown(text)}: a {type(text).__name__}, not a text; "
-                       f"allowed: e.g. {EXAMPLES}")
-    if len(text) > MAX_QUERY_LENGTH:
-        raise AskError(f"question {shown(text)}: too long; allowed: at most "
-                       f"{MAX_QUERY_LENGTH} characters")
+    short_text(text, "question", MAX_QUERY_LENGTH, f"e.g. {EXAMPLES}", AskError)
     match = _QUESTION.match(text)
     if not match:
         raise AskError(f"question {text!r}: expected a why or why-not question, e.g. {EXAMPLES}")

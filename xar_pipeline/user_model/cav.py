@@ -25,7 +25,7 @@ from xar_pipeline.envs.keydoor import (
     cell_at,
     transition,
 )
-from xar_pipeline.errors import QueryError, shown
+from xar_pipeline.errors import QueryError, short_text, shown
 from xar_pipeline.types import State
 from xar_pipeline.world_model import enumerate_world_model, steps_to_end
 
@@ -62,12 +62,8 @@ def parse_query(text: str, layout: KeyDoorLayout) -> Query:
     (over :data:`MAX_QUERY_LENGTH` characters) or one with an overlong number raises
     :class:`QueryError`.
     """
-    if not isinstance(text, str):
-        raise QueryError(f"query {shown(text)}: a {type(text).__name__}, not a text; allowed: "
-                         "a text such as 'why not left at (1,3) facing east?'")
-    if len(text) > MAX_QUERY_LENGTH:
-        raise QueryError(f"query {shown(text)}: too long; allowed: at most "
-                         f"{MAX_QUERY_LENGTH} characters")
+    short_text(text, "query", MAX_QUERY_LENGTH,
+               "a text such as 'why not left at (1,3) facing east?'", QueryError)
     match = _TEXT.match(text)
     if not match:
         raise QueryError(f"query {text!r}: expected e.g. 'why not left at (1,3) facing east "

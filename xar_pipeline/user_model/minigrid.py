@@ -38,7 +38,7 @@ from xar_pipeline.envs.minigrid_world import (
     restore,
     tracked_objects,
 )
-from xar_pipeline.errors import LayoutError, QueryError, shown
+from xar_pipeline.errors import LayoutError, QueryError, short_text, shown
 from xar_pipeline.types import State, WorldModel
 from xar_pipeline.user_model import UserModelConfig, UserModelEstimate, estimate_among
 from xar_pipeline.user_model.cav import MAX_COORDINATE_DIGITS, MAX_QUERY_LENGTH, Query
@@ -250,12 +250,7 @@ def parse_minigrid_query(text: str, room: MiniGridDynamics) -> Query:
     it elsewhere), not in a wall, lava or a door the query leaves closed. Any text is safe to
     pass: a wrong one raises :class:`QueryError`, one line naming what is allowed.
     """
-    if not isinstance(text, str):
-        raise QueryError(f"query {shown(text)}: a {type(text).__name__}, not a text; allowed: "
-                         f"a text such as {_EXAMPLE}")
-    if len(text) > MAX_QUERY_LENGTH:
-        raise QueryError(f"query {shown(text)}: too long; allowed: at most "
-                         f"{MAX_QUERY_LENGTH} characters")
+    short_text(text, "query", MAX_QUERY_LENGTH, f"a text such as {_EXAMPLE}", QueryError)
     match = _QUERY.match(text)
     if not match:
         raise QueryError(f"query {shown(text)}: expected e.g. {_EXAMPLE}; actions: "
