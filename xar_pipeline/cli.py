@@ -1,6 +1,7 @@
 """The ``xar`` command: ``xar run MANIFEST --out DIR``, ``xar validate MANIFEST``,
 ``xar compare A.graphml B.graphml``, ``xar analyze ANSWERS.csv [--out DIR]``,
-``xar ask RUN [QUESTION]``, ``xar serve RUN...``.
+``xar ask RUN [QUESTION]``, ``xar study RUN --out STUDY``, ``xar study export STUDY``,
+``xar serve FOLDER...`` (runs and studies).
 
 A run's process-wide settings are applied by ``run_experiment`` itself
 (:mod:`xar_pipeline.settings`), so this command and a Python caller get the same results.
@@ -44,9 +45,28 @@ def main(argv: list[str] | None = None) -> int:
     ask.add_argument("--session", help="questions of one session build one estimate of the "
                      "user's map (kept in RUN/ask/SESSION/; default: default)")
     ask.add_argument("--json", action="store_true", help="print the typed answer as JSON")
-    serve = commands.add_parser("serve", help="the ask page and report of run folders, on a "
-                                "local web server")
-    serve.add_argument("runs", nargs="+", metavar="RUN", help="run folders to serve")
+    study = commands.add_parser(
+        "study", help="prepare a user study from a run (xar study RUN --out STUDY), or write "
+        "its answers for xar analyze (xar study export STUDY [--out FILE])")
+    study.add_argument("folder", metavar="RUN|export", help="the run folder to build the study "
+                       "from; or 'export', then the study folder")
+    study.add_argument("study", nargs="?", metavar="STUDY", help="with export: the study folder")
+    study.add_argument("--out", help="prepare: the study folder to create (new or empty); "
+                       "export: the CSV file to write (default STUDY/answers.csv)")
+    study.add_argument("--participants", type=int, default=24, help="how many participants "
+                       "(a multiple of the number of conditions; default 24)")
+    study.add_argument("--design", default="latin-square", help="latin-square (default) or "
+                       "random: who sees which scenario under which condition")
+    study.add_argument("--medium", default="both", help="what an explanation shows: panels, "
+                       "sentence or both (default)")
+    study.add_argument("--scenarios", help="the scenario ids to show, comma-separated "
+                       "(default: every scenario with a user model)")
+    study.add_argument("--seed", type=int, default=0, help="seeds the maps' order and the "
+                       "random design (default 0)")
+    serve = commands.add_parser("serve", help="the ask page and report of run folders, and "
+                                "the pages of user studies, on a local web server")
+    serve.add_argument("runs", nargs="+", metavar="FOLDER", help="run folders and study "
+                       "folders (xar study) to serve")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default "
                        "127.0.0.1: this machine only)")
     serve.add_argument("--port", type=int, default=8000)
@@ -145,6 +165,34 @@ def _print_answer(answer, as_json: bool) -> None:
         print(line)
 
 
+def _study(args) -> int:
+    from xar_pipeline.errors import StudyError
+
+    if args.folder == "export":
+        from xar_pipeline.user_study.study import Study
+
+        if args.study is None:
+            raise StudyError("xar study export: give the study folder (xar study export STUDY)")
+        path, rows = Study(args.study).export(args.out)
+        print(f"wrote {path} ({rows} rows); analyse it with xar analyze {path}")
+        return 0
+    from xar_pipeline.user_study.prepare import prepare_study
+
+    if args.study is not None:
+        raise StudyError(f"xar study: got {args.study!r} after the run folder; prepare with "
+                         "xar study RUN --out STUDY, export with xar study export STUDY")
+    if args.out is None:
+        raise StudyError("--out: missing; give the study folder to create (xar study RUN "
+                         "--out STUDY)")
+    scenarios = None if args.scenarios is None else [
+        name.strip() for name in args.scenarios.split(",")]
+    out = prepare_study(args.folder, args.out, args.participants, args.design, args.medium,
+                        args.seed, scenarios)
+    print(f"wrote {out}: {args.participants} participants ({out / 'schedule.csv'}, with their "
+          f"codes), questions in {out / 'questionnaire.yaml'}; serve it with xar serve {out}")
+    return 0
+
+
 def _serve(args) -> int:
     from xar_pipeline.ask.server import serve
 
@@ -153,7 +201,7 @@ def _serve(args) -> int:
 
 
 COMMANDS = {"run": _run, "validate": _validate, "compare": _compare, "analyze": _analyze,
-            "ask": _ask, "serve": _serve}
+            "ask": _ask, "study": _study, "serve": _serve}
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -56,6 +56,10 @@ class AnswersError(XarError):
     """A user-study answers file (``xar analyze``) has a missing column or a malformed row."""
 
 
+class StudyError(XarError):
+    """A user study cannot be prepared, opened or served as asked (``xar study``)."""
+
+
 def short_text(value, what: str, limit: int, allowed: str, error: type[XarError]) -> str:
     """``value`` if it is a text of at most ``limit`` characters (checked before any pattern
     reads it), else ``error``: "``what`` <value>: a <type>, not a text; allowed: ``allowed``",

@@ -320,16 +320,16 @@ def _direct(room: KeyDoorLayout, question: Question, first: str) -> str:
     state, asked = question.state, question.action
     if first == asked:
         if question.kind == "why_not":
-            return f"I would {_action_words(room, state, asked)} there: that is my first step."
+            return f"I would {action_words(room, state, asked)} there: that is my first step."
         other = question.rather_than
-        return (f"I {_action_words(room, state, asked)} there"
-                + (f", not {_action_words(room, state, other)}" if other else "") + ".")
+        return (f"I {action_words(room, state, asked)} there"
+                + (f", not {action_words(room, state, other)}" if other else "") + ".")
     futile = _futile(room, state, asked)
-    return (f"I would {_action_words(room, state, first)} there, not "
-            f"{_action_words(room, state, asked)}" + (f": {futile}." if futile else "."))
+    return (f"I would {action_words(room, state, first)} there, not "
+            f"{action_words(room, state, asked)}" + (f": {futile}." if futile else "."))
 
 
-def _action_words(room: KeyDoorLayout, state, action: str) -> str:
+def action_words(room: KeyDoorLayout, state, action: str) -> str:
     """``action`` in ``state`` as a direct answer says it ("pick up the key", "open")."""
     ahead = cell_at(room, state, *ahead_of(state))
     if action in ("left", "right"):

@@ -1,4 +1,5 @@
-"""``xar serve RUN...``: the ask page and ``POST /api/ask`` on a local web server (issue 17).
+"""``xar serve FOLDER...``: the ask page and ``POST /api/ask`` of run folders, and the pages
+of user studies (:mod:`xar_pipeline.user_study.server`), on a local web server.
 
     create_app([Path("runs/paper")])   # a FastAPI app; serve(...) runs it with uvicorn
 
@@ -24,7 +25,7 @@ from urllib.parse import quote
 
 from fastapi import FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, model_validator
 from starlette.exceptions import HTTPException
@@ -32,6 +33,7 @@ from starlette.exceptions import HTTPException
 from xar_pipeline.ask import AskError, open_run, question_text
 from xar_pipeline.config import FILE_NAME
 from xar_pipeline.errors import XarError, clipped, shown
+from xar_pipeline.user_study.server import add_study
 
 #: Bodies larger than this are refused before they are parsed: a question is about 300 bytes.
 MAX_BODY_BYTES = 16_384
@@ -130,27 +132,39 @@ def validation_message(exc: RequestValidationError) -> str:
     return "; ".join(parts) or "invalid request"
 
 
-def create_app(run_dirs: list[Path]) -> FastAPI:
-    """The app serving ``run_dirs`` (each opened now: a bad folder is an :class:`AskError`)."""
-    if not run_dirs:
-        raise AskError("no run folder given; serve at least one")
-    askers = {}
-    for run_dir in run_dirs:
-        asker = open_run(Path(run_dir))
-        if not re.fullmatch(FILE_NAME["pattern"], asker.name):  # it is part of every URL
-            raise AskError(f"{run_dir}: a run served is addressed by its folder's name, and "
-                           f"{asker.name!r} is not one; allowed: letters, digits, _ and -")
-        if asker.name in askers:
-            raise AskError(f"two run folders are named {asker.name!r}; each run is addressed by "
-                           "its folder's name, so rename one")
-        askers[asker.name] = (asker, Path(run_dir).resolve())
-    first = next(iter(askers))
+def create_app(folders: list[Path]) -> FastAPI:
+    """The app serving ``folders``, each a run folder or a study folder (one with a
+    ``study.json``), each opened now: a bad folder is an :class:`~xar_pipeline.errors.XarError`
+    of one line."""
+    from xar_pipeline.user_study.study import Study
+
+    if not folders:
+        raise AskError("no run or study folder given; serve at least one")
+    askers, studies = {}, {}
+    for folder in folders:
+        opened = (Study(folder) if (Path(folder) / "study.json").is_file()
+                  else open_run(Path(folder)))
+        name = opened.name
+        if not re.fullmatch(FILE_NAME["pattern"], name):  # it is part of every URL
+            raise AskError(f"{folder}: a folder served is addressed by its name, and {name!r} "
+                           "is not one; allowed: letters, digits, _ and -")
+        if name in askers or name in studies:
+            raise AskError(f"two folders are named {name!r}; each is addressed by its name, so "
+                           "rename one")
+        if isinstance(opened, Study):
+            studies[name] = opened
+        else:
+            askers[name] = (opened, Path(folder).resolve())
+    first = next(iter(askers), None)
     lock = threading.Lock()  # one for all: the askers share torch's process-wide state
     page = Path(__file__).with_name("page.html").read_text(encoding="utf-8")
 
     app = FastAPI(title="xar: ask the robot", docs_url=None, redoc_url=None, openapi_url=None)
 
     def asker_of(name: str | None):
+        if not askers:
+            raise UnknownRun("this server serves no run folder, only studies "
+                             f"({', '.join(studies)})")
         if name is None:
             if len(askers) == 1:
                 return askers[first][0]
@@ -200,6 +214,8 @@ def create_app(run_dirs: list[Path]) -> FastAPI:
 
     @app.get("/", response_class=HTMLResponse)
     def ask_page(run: str | None = Query(None, max_length=256)):
+        if first is None:  # studies only: their participants' way in
+            return RedirectResponse(f"/studies/{quote(next(iter(studies)))}/", status_code=303)
         asker = asker_of(first if run is None else run)
         config = json.dumps({"run": asker.name, "runs": list(askers), "scenarios": list(
             asker.scenarios), "has_room": hasattr(asker, "room"),
@@ -234,6 +250,8 @@ def create_app(run_dirs: list[Path]) -> FastAPI:
 
     for name, (_, folder) in askers.items():  # StaticFiles refuses paths out of the folder
         app.mount(f"/runs/{name}", StaticFiles(directory=folder), name=f"run-{name}")
+    for study in studies.values():
+        add_study(app, study)
     return app
 
 
@@ -259,16 +277,24 @@ def running(app: FastAPI, host: str = "127.0.0.1") -> Iterator[str]:
         thread.join(timeout=30)
 
 
-def serve(run_dirs: list[Path], host: str = "127.0.0.1", port: int = 8000) -> None:
-    """Open the run folders and serve them until interrupted (Ctrl-C). The port is bound
-    first, so one in use is a :class:`ServeError` of one line, not uvicorn's log."""
+def serve(folders: list[Path], host: str = "127.0.0.1", port: int = 8000) -> None:
+    """Open the run and study folders and serve them until interrupted (Ctrl-C). The port
+    is bound first, so one in use is a :class:`ServeError` of one line, not uvicorn's log."""
     import uvicorn
 
-    app = create_app(run_dirs)
+    app = create_app(folders)
     listening = bound_socket(host, port)
     where, port = f"[{host}]" if ":" in host else host, listening.getsockname()[1]
-    print(f"xar serve: http://{where}:{port}/ ({len(run_dirs)} run folder"
-          f"{'s' if len(run_dirs) != 1 else ''}); Ctrl-C stops it", flush=True)
+    url = f"http://{where}:{port}"
+    studies = [Path(f) for f in folders if (Path(f) / "study.json").is_file()]
+    runs = len(folders) - len(studies)
+    print(f"xar serve: {url}/ ({runs} run folder{'s' if runs != 1 else ''}, {len(studies)} "
+          f"stud{'ies' if len(studies) != 1 else 'y'}); Ctrl-C stops it", flush=True)
+    for study in studies:
+        name = quote(study.resolve().name)
+        print(f"  study {name}: participants open {url}/studies/{name}/p/CODE (codes in "
+              f"{study / 'schedule.csv'}); progress at {url}/studies/{name}/admin?token=TOKEN "
+              f"(TOKEN in {study / 'admin_token'})", flush=True)
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
     try:
         server.run(sockets=[listening])

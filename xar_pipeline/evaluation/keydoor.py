@@ -1,8 +1,9 @@
 """The key/door study's explanations as simulated observers see them (§IV-B, question 1).
 
-- :func:`candidate_maps` — the maps a participant chooses among: the robot's room first (the
-  right answer), the user's maps, then other rooms of the scenario's family; each edge lists
-  the shown concepts it realizes in that room.
+- :func:`candidate_rooms` — the rooms a participant chooses among: the robot's room first
+  (the right answer), the user's maps, then other rooms of the scenario's family;
+  :func:`candidate_maps` — their world models, each edge listing the shown concepts it
+  realizes in that room.
 - :func:`study_scenario` — one scenario of ``results.json`` (its scenes and the six
   conditions' choices) as a :class:`~xar_pipeline.evaluation.StudyScenario`.
 - :func:`panel_facts` — what each panel of an explanation tells, as
@@ -71,6 +72,16 @@ def observed_map(graph: WorldModel, concepts: dict[Edge, set] | None = None) -> 
     return seen
 
 
+def candidate_rooms(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorLayout] = (),
+                    n_maps: int = 4) -> list[KeyDoorLayout]:
+    """The ``n_maps`` rooms a question 1 offers, each once, without agent start: ``room`` (the
+    right answer), then those in ``believed``, then the other rooms of ``family``."""
+    rooms: dict[str, KeyDoorLayout] = {}
+    for layout in (room, *believed, *candidate_layouts(room, family)):
+        rooms.setdefault(layout.room.layout_id, layout.room)
+    return list(rooms.values())[:n_maps]
+
+
 def candidate_maps(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorLayout] = (),
                    concepts: Iterable[ActionConcept] = (), n_maps: int = 4,
                    view_of: Callable[[KeyDoorLayout], SubjectiveView] = KeyDoorView
@@ -85,12 +96,10 @@ def candidate_maps(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorL
     ``n_maps``. ``view_of(room)`` is how the agent sees a room (the concepts are in its
     features: the symbolic view or the egocentric one).
     """
-    rooms: dict[str, KeyDoorLayout] = {}
-    for layout in (room, *believed, *candidate_layouts(room, family)):
-        rooms.setdefault(layout.room.layout_id, layout.room)
     concepts = list(dict.fromkeys(concepts))
     maps = {}
-    for name, layout in list(rooms.items())[:n_maps]:
+    for layout in candidate_rooms(room, family, believed, n_maps):
+        name = layout.layout_id
         graph = enumerate_world_model(KeyDoorDynamics(layout))
         view = view_of(layout)
         model = ModelView(graph, view.features, view.feature_names)

@@ -23,7 +23,7 @@ from minigrid.core.world_object import Door, Goal, Key, Wall, WorldObj
 from PIL import Image, ImageDraw, ImageFont
 
 from xar_pipeline._files import write_atomic
-from xar_pipeline.envs.keydoor import KeyDoorLayout, ahead_of
+from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout, ahead_of
 from xar_pipeline.envs.minigrid_world import restore
 from xar_pipeline.present.conditions import ACTED_ON, Edge
 from xar_pipeline.types import Scene
@@ -145,3 +145,12 @@ def render_strip(room, scenes: Sequence[Scene], possible: Sequence[Sequence[Edge
     return [render_scene(room, scene, n, marks, crossed if n == 1 else (),
                          folder / f"{prefix}_{n}.png")
             for n, (scene, marks) in enumerate(zip(scenes, possible), start=1)]
+
+
+def render_room(layout: KeyDoorLayout, path: Path) -> Path:
+    """A PNG of the whole room, with the agent at its start (the layout's ``agent``), from
+    MiniGrid's own renderer: a scenario's first state, or a map a user study shows."""
+    env = KeyDoorEnv(size=layout.size, layouts=[layout], render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = Image.fromarray(env.get_frame(highlight=False))
+    return write_atomic(path, lambda tmp: frame.save(tmp, format="PNG"))

@@ -24,9 +24,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from PIL import Image
-
-from xar_pipeline._files import write_atomic
 from xar_pipeline.agents import evaluate_policy
 from xar_pipeline.agents.evaluate import plan
 from xar_pipeline.envs.keydoor import (
@@ -41,6 +38,7 @@ from xar_pipeline.evaluation.keydoor import study_scenario
 from xar_pipeline.evaluation.tables import report_sections as evaluation_sections
 from xar_pipeline.importance import explain_plan
 from xar_pipeline.present import explain_scenario
+from xar_pipeline.present.panels import render_room
 from xar_pipeline.present.report import write_report
 from xar_pipeline.run import RunResult
 from xar_pipeline.run.results import write_results
@@ -103,7 +101,7 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
                                        models.ideal[layout.room.layout_id],
                                        seeds["importance"], log)
                   for sid, layout in layouts.items()} if manifest.importance else {}
-    start_images = {sid: render_start(manifest, layout, out / "panels" / f"{sid}_start.png")
+    start_images = {sid: render_room(layout, out / "panels" / f"{sid}_start.png")
                     for sid, layout in layouts.items()}
     # 7. The six conditions' explanations of each scenario, in words and panels.
     with timings.stage("present"):
@@ -266,11 +264,3 @@ def scenario_scenes(manifest: Manifest, agent: PPOAgent, layout: KeyDoorLayout,
                         scenario_rewards(make_room_env()), manifest.importance, seed,
                         monte_carlo=(lambda n: manifest.make_rollouts([room], n),
                                      KeyDoorDynamics(room)))
-
-
-def render_start(manifest: Manifest, layout: KeyDoorLayout, path: Path) -> Path:
-    """A PNG of the scenario's first state, from MiniGrid's own renderer."""
-    env = KeyDoorEnv(size=manifest.env.size, layouts=[layout], render_mode="rgb_array")
-    env.reset(seed=0)
-    frame = Image.fromarray(env.get_frame(highlight=False))
-    return write_atomic(path, lambda tmp: frame.save(tmp, format="PNG"))

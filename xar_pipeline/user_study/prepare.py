@@ -1,0 +1,194 @@
+"""``xar study RUN --out STUDY``: a user study people take in a browser, from a finished run of
+the key/door study.
+
+The study folder holds everything the server needs, so it can be moved or served without the
+run:
+
+- ``study.json``: each scenario's situation (the room as the participant believes it, the
+  robot in it, its next action, the question put to it), its four maps for question 1 (in
+  the shuffled order they are shown in) and every condition's explanation (sentence and
+  panels); the medium (panels, sentence or both) and the study's id;
+- ``schedule.csv``: who sees which scenario under which condition, in order, with each
+  participant's code (the part of their link that lets them in);
+- ``questionnaire.yaml``: the questions (edit before the study starts);
+- ``images/``: the situations, the maps and the panels, as PNG;
+- ``admin_token``: the admin page's password (readable by its owner only).
+
+The folder is built under a temporary name and renamed into place at the end, so a prepare
+that fails or is interrupted leaves no half-made study; an existing study is never written
+over (its answers are beside it).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import secrets
+import shutil
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from xar_pipeline import __version__
+from xar_pipeline._files import write_atomic
+from xar_pipeline.ask.keydoor import action_words
+from xar_pipeline.envs.keydoor import DIRECTION_NAMES, KeyDoorLayout
+from xar_pipeline.errors import StudyError, shown
+from xar_pipeline.evaluation.keydoor import candidate_rooms
+from xar_pipeline.present.panels import render_room
+from xar_pipeline.run.seeds import derive
+from xar_pipeline.studies.keydoor.results import ScenarioResult
+from xar_pipeline.user_study.design import DESIGNS, schedule
+from xar_pipeline.user_study.questionnaire import DEFAULT_YAML
+from xar_pipeline.user_study.study import SCHEDULE_COLUMNS
+
+MEDIA = ("panels", "sentence", "both")
+#: letters and digits no one misreads (no 0/o, 1/l/i): a code is typed from a printed sheet
+CODE_ALPHABET = "abcdefghjkmnpqrstuvwxyz23456789"
+CODE_LENGTH = 10  # 31**10: nobody guesses another participant's code
+MAX_PARTICIPANTS = 100_000
+
+
+def prepare_study(run_dir: str | Path, out: str | Path, participants: int = 24,
+                  design: str = "latin-square", medium: str = "both", seed: int = 0,
+                  scenarios: Sequence[str] | None = None) -> Path:
+    """Write the study folder ``out`` for the run in ``run_dir`` (see the module docstring).
+
+    ``scenarios``: the ids to show (default: every scenario with a user model and
+    explanations, in the run's order). Raises :class:`StudyError` naming the option.
+    """
+    run, out = Path(run_dir), Path(out)
+    if medium not in MEDIA:
+        raise StudyError(f"--medium: got {shown(medium)}; allowed: {', '.join(MEDIA)}")
+    if design not in DESIGNS:
+        raise StudyError(f"--design: got {shown(design)}; allowed: {', '.join(DESIGNS)}")
+    if not 1 <= participants <= MAX_PARTICIPANTS:
+        raise StudyError(f"--participants: got {participants}; allowed: 1 to "
+                         f"{MAX_PARTICIPANTS:,}")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        what = "a study" if (out / "study.json").exists() else "not an empty folder"
+        raise StudyError(f"--out {out}: is {what}; a study is prepared into a new folder (an "
+                         "existing one may hold answers, which are never written over)")
+    chosen = _study_scenarios(run, scenarios)
+    conditions = list(chosen[0].conditions)
+    try:
+        visits = schedule(participants, [s.id for s in chosen], conditions, design, seed)
+    except ValueError as exc:
+        raise StudyError(f"--participants: {exc}") from None
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    building = out.with_name(f".{out.name}.preparing-{secrets.token_hex(4)}")
+    building.mkdir()
+    try:
+        entries = [_scenario_entry(run, building, scenario, derive(seed, i))
+                   for i, scenario in enumerate(chosen)]
+        study = {"xar_version": __version__, "study_id": secrets.token_hex(8),
+                 "run": str(run.resolve()), "design": design, "medium": medium, "seed": seed,
+                 "conditions": conditions, "scenarios": entries}
+        write_atomic(building / "study.json", lambda tmp: tmp.write_text(
+            json.dumps(study, indent=1), encoding="utf-8"))
+        write_atomic(building / "questionnaire.yaml",
+                     lambda tmp: tmp.write_text(DEFAULT_YAML, encoding="utf-8"))
+        write_atomic(building / "schedule.csv", lambda tmp: tmp.write_text(
+            _schedule_csv(visits), encoding="utf-8"))
+        token = building / "admin_token"
+        token.write_text(secrets.token_urlsafe(18) + "\n", encoding="utf-8")
+        token.chmod(0o600)
+        if out.exists():
+            out.rmdir()  # the empty folder the caller made
+        os.rename(building, out)
+    finally:
+        if building.exists():
+            shutil.rmtree(building)
+    return out
+
+
+def _study_scenarios(run: Path, wanted: Sequence[str] | None) -> list[ScenarioResult]:
+    """The run's scenarios a study can show: each with a user model (the participant's map)
+    and the conditions' explanations."""
+    results_file = run / "results.json"
+    if not results_file.is_file():
+        raise StudyError(f"{run}: holds no results.json, so no finished run to build a study "
+                         "from; run a manifest into it first (xar run MANIFEST --out RUN)")
+    try:
+        results = json.loads(results_file.read_text(encoding="utf-8"))
+        study = results["manifest"]["env"]["id"]
+        if study != "keydoor":
+            raise StudyError(f"{run}: a run of the {study!r} study; xar study builds the "
+                             "key/door study's user study (a run of env.id keydoor)")
+        found = [ScenarioResult.from_dict(s) for s in results["scenarios"]]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise StudyError(f"{results_file}: not the results of a run xar wrote ({exc!r}); "
+                         "run the manifest again") from None
+    usable = [s for s in found if s.user_model is not None and s.conditions]
+    if not usable:
+        raise StudyError(f"{run}: no scenario has both a user model (the participant's map) "
+                         "and explanations; a study needs scenarios with user_model queries")
+    if wanted is None:
+        return usable
+    by_id = {s.id: s for s in usable}
+    for name in wanted:
+        if name not in by_id:
+            raise StudyError(f"--scenarios: got {shown(name)}; allowed: "
+                             f"{', '.join(by_id)}")
+    if len(set(wanted)) != len(wanted) or not wanted:
+        raise StudyError(f"--scenarios: got {', '.join(wanted) or 'none'}; allowed: one or "
+                         "more scenarios, each once")
+    return [by_id[name] for name in wanted]
+
+
+def _scenario_entry(run: Path, folder: Path, scenario: ScenarioResult, seed: int) -> dict:
+    """One scenario of ``study.json``, its images written under ``folder/images/ID/``."""
+    images = Path("images") / scenario.id
+    user = scenario.user_model
+    agent = scenario.layout.agent
+    believed = KeyDoorLayout(user.true.size, user.true.keys, user.true.door, agent)
+    render_room(believed, folder / images / "situation.png")
+    rooms = candidate_rooms(scenario.layout, user.family, [user.true, user.estimate.room])
+    order = np.random.default_rng(seed).permutation(len(rooms))
+    maps = []
+    for i in order:
+        room = rooms[i]
+        image = images / f"map_{room.layout_id}.png"
+        render_room(KeyDoorLayout(room.size, room.keys, room.door, agent), folder / image)
+        maps.append({"id": room.layout_id, "image": str(image)})
+    first = scenario.scenes[0]
+    state = tuple(first.transition.state)
+    explanations = {}
+    for name, condition in scenario.conditions.items():
+        panels = []
+        for number, panel in enumerate(condition.panels, start=1):
+            image = images / f"{name}_{number}.png"
+            (folder / image).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(run / panel, folder / image)
+            panels.append(str(image))
+        explanations[name] = {"text": condition.text, "panels": panels}
+    return {"id": scenario.id, "situation": str(images / "situation.png"),
+            "robot": {"x": state[0], "y": state[1], "facing": DIRECTION_NAMES[state[2]],
+                      "next_action": action_words(believed, state, first.transition.action)},
+            "queries": list(scenario.queries), "true_map": scenario.room.layout_id,
+            "maps": maps, "explanations": explanations}
+
+
+def _schedule_csv(visits) -> str:
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(SCHEDULE_COLUMNS)
+    codes: set[str] = set()
+    for p, participant in enumerate(visits, start=1):
+        code = new_code(codes)
+        for order, visit in enumerate(participant, start=1):
+            writer.writerow((f"p{p:03d}", code, order, visit.scenario, visit.condition))
+    return text.getvalue()
+
+
+def new_code(taken: set[str]) -> str:
+    """A participant code no one else has (added to ``taken``)."""
+    while True:
+        code = "".join(secrets.choice(CODE_ALPHABET) for _ in range(CODE_LENGTH))
+        if code not in taken:
+            taken.add(code)
+            return code

@@ -1,0 +1,106 @@
+"""The study's answers in SQLite (``STUDY/answers.sqlite``): one row per answer.
+
+The primary key is (participant, scenario, item), so an answer is stored once: a page sent
+twice (a double click, a browser's resubmit, a client retrying after the server died before it
+replied) finds its rows already there and changes nothing. WAL mode with ``synchronous=FULL``:
+an answer is on disk when its page is acknowledged, so a server killed at any moment loses
+nothing it said it stored, and the next one (or ``xar study export``) reads it. Each page is
+written in one ``BEGIN IMMEDIATE`` transaction: where the participant is, and what they sent,
+are checked under the write lock, so two copies of one page racing each other store it once.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import threading
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+from xar_pipeline.errors import StudyError
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS study (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS answers (
+    participant TEXT NOT NULL,
+    scenario TEXT NOT NULL,
+    item TEXT NOT NULL,
+    condition TEXT NOT NULL,
+    value TEXT NOT NULL,
+    answered_at REAL NOT NULL,
+    PRIMARY KEY (participant, scenario, item)
+) WITHOUT ROWID;
+"""
+#: how long a writer waits for another's lock before it gives up (a page's write takes ~1 ms)
+BUSY_TIMEOUT_MS = 30_000
+
+
+Answer = tuple[str, str, str, str, str]  # participant, scenario, item, condition, value
+
+
+class AnswerStore:
+    """The answers of one study. Thread-safe: each thread has its own connection."""
+
+    def __init__(self, path: Path, study_id: str, questionnaire: str):
+        self.path = Path(path)
+        self._local = threading.local()
+        try:
+            with self.writing() as db:
+                db.executescript(SCHEMA)
+                db.execute("BEGIN IMMEDIATE")
+                for key, value in (("study_id", study_id), ("questionnaire", questionnaire)):
+                    db.execute("INSERT OR IGNORE INTO study VALUES (?, ?)", (key, value))
+                stored = dict(db.execute("SELECT key, value FROM study"))
+        except sqlite3.DatabaseError as exc:
+            raise StudyError(f"{self.path}: not an answers database xar can read ({exc}); "
+                             "move it away to start the study's answers afresh") from None
+        if stored["study_id"] != study_id:
+            raise StudyError(f"{self.path}: holds the answers of another study (id "
+                             f"{stored['study_id']}, this one is {study_id}); move it away "
+                             "or serve the study it belongs to")
+        if stored["questionnaire"] != questionnaire:
+            raise StudyError(f"{self.path}: its answers were given to other questions "
+                             "(questionnaire.yaml's items changed since the study started); "
+                             "restore the questionnaire, or prepare a new study")
+
+    def _connection(self) -> sqlite3.Connection:
+        db = getattr(self._local, "db", None)
+        if db is None:
+            db = sqlite3.connect(self.path, isolation_level=None, timeout=BUSY_TIMEOUT_MS / 1000)
+            db.execute("PRAGMA journal_mode=WAL")
+            db.execute("PRAGMA synchronous=FULL")
+            self._local.db = db
+        return db
+
+    @contextmanager
+    def writing(self) -> Iterator[sqlite3.Connection]:
+        """The thread's connection; a transaction begun in the block is committed on leaving
+        it, or rolled back if the block raises."""
+        db = self._connection()
+        try:
+            yield db
+            if db.in_transaction:
+                db.execute("COMMIT")
+        except BaseException:
+            if db.in_transaction:
+                db.execute("ROLLBACK")
+            raise
+
+    def answers_of(self, participant: str, db: sqlite3.Connection | None = None
+                   ) -> dict[tuple[str, str], str]:
+        """``{(scenario, item): value}`` of one participant."""
+        rows = (db or self._connection()).execute(
+            "SELECT scenario, item, value FROM answers WHERE participant = ?", (participant,))
+        return {(scenario, item): value for scenario, item, value in rows}
+
+    def insert(self, db: sqlite3.Connection, answers: list[Answer]) -> None:
+        """Add answers inside the caller's transaction (none of them stored yet)."""
+        now = time.time()
+        db.executemany("INSERT INTO answers VALUES (?, ?, ?, ?, ?, ?)",
+                       [(*answer, now) for answer in answers])
+
+    def all_answers(self) -> list[tuple[str, str, str, str, str, float]]:
+        """Every answer: participant, scenario, item, condition, value, time."""
+        return list(self._connection().execute(
+            "SELECT participant, scenario, item, condition, value, answered_at FROM answers"))

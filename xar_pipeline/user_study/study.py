@@ -1,0 +1,350 @@
+"""A prepared study at run time: who is where, what a submitted page may hold, and the export.
+
+Where a participant is comes from their stored answers alone (the first page of their
+schedule not answered yet), so a server killed and started again, or a participant who
+reloads, continues exactly where the answers say. A page is answered whole or not at all.
+
+Every refusal is a :class:`Refused` with the HTTP status the server replies with:
+
+=====  ==========================================================================
+404    an unknown participant code
+400    a tampered form: a scenario not in the participant's schedule, another
+       condition than theirs, a page that does not exist
+409    a page that is not the participant's current one (a stale tab), or one
+       answered before with other values (answers are final)
+410    a finished participant sending a new answer
+422    a missing, repeated, unknown or out-of-range answer
+=====  ==========================================================================
+
+The same page sent again with the same values (a double submit, a replayed request) is
+acknowledged and stores nothing.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator, Mapping, Sequence
+
+from xar_pipeline._files import read_bounded, write_atomic
+from xar_pipeline.errors import StudyError, XarError, shown
+from xar_pipeline.user_study.design import Visit
+from xar_pipeline.user_study.questionnaire import (
+    MAP_ITEM,
+    Item,
+    Questionnaire,
+    load_questionnaire,
+)
+from xar_pipeline.user_study.store import AnswerStore
+
+SCHEDULE_COLUMNS = ("participant", "code", "order", "scenario", "condition")
+PARTICIPANT_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
+CODE = re.compile(r"[A-Za-z0-9]{4,64}")
+FORM_FIELDS = ("scenario", "condition", "page")
+MAX_STUDY_BYTES = 50_000_000
+MAX_SCHEDULE_BYTES = 50_000_000
+
+
+class Refused(XarError):
+    """A participant's request that changes nothing, with the HTTP status to reply."""
+
+    def __init__(self, status: int, message: str):
+        super().__init__(message)
+        self.status = status
+
+
+@dataclass(frozen=True)
+class Participant:
+    id: str
+    code: str
+    visits: tuple[Visit, ...]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One page a participant answers: the ``page``-th of the questionnaire, for the
+    ``position``-th scenario of their schedule, with the items asked there."""
+
+    position: int
+    visit: Visit
+    page: int
+    items: tuple[Item, ...]
+
+
+class Study:
+    """The study in ``folder`` (written by ``xar study``), its answers opened or created."""
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder).resolve()
+        if not (self.folder / "study.json").is_file():
+            raise StudyError(f"{folder}: holds no study.json, so no study; prepare one with "
+                             "xar study RUN --out STUDY")
+        self.name = self.folder.name
+        data = read_bounded(self.folder / "study.json", MAX_STUDY_BYTES, StudyError,
+                            "study file", "a study.json xar study wrote")
+        try:
+            spec = json.loads(data)
+            self.id, self.medium = spec["study_id"], spec["medium"]
+            self.conditions = tuple(spec["conditions"])
+            self.scenarios = {s["id"]: s for s in spec["scenarios"]}
+            for s in self.scenarios.values():  # every field a page shows, there
+                s["situation"], s["robot"]["next_action"], s["true_map"], s["queries"]
+                self.map_ids(s["id"]), {c: e["panels"] for c, e in s["explanations"].items()}
+        except (ValueError, KeyError, TypeError) as exc:
+            raise StudyError(f"{self.folder / 'study.json'}: not a study file xar study wrote "
+                             f"({exc!r}); prepare the study again") from None
+        self.questionnaire: Questionnaire = load_questionnaire(self.folder / "questionnaire.yaml")
+        self.participants = read_schedule(self.folder / "schedule.csv", self.scenarios,
+                                          self.conditions)
+        self.by_code = {p.code: p for p in self.participants.values()}
+        token_file = self.folder / "admin_token"
+        try:
+            self.admin_token = token_file.read_text(encoding="utf-8").strip()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise StudyError(f"{token_file}: cannot be read ({exc}); write a password of at "
+                             "least 16 characters into it") from None
+        if len(self.admin_token) < 16:
+            raise StudyError(f"{token_file}: the admin password is shorter than 16 "
+                             "characters; write a longer one into it")
+        self.store = AnswerStore(self.folder / "answers.sqlite", self.id,
+                                 self.questionnaire.fingerprint())
+        self._check_stored()
+
+    # -- what a participant sees ----------------------------------------------------------
+
+    def map_ids(self, scenario: str) -> tuple[str, ...]:
+        return tuple(m["id"] for m in self.scenarios[scenario]["maps"])
+
+    def participant(self, code: str) -> Participant:
+        found = self.by_code.get(code) if CODE.fullmatch(code) else None
+        if found is None:
+            raise Refused(404, f"participant code {shown(code)} is not one of this study's; "
+                               "check the link you were given")
+        return found
+
+    def asked(self, scenario: str, page: int, answers: Mapping[tuple[str, str], str]
+              ) -> tuple[Item, ...]:
+        """The items of ``page`` asked in ``scenario``: ``only_if_correct`` ones only of a
+        participant whose question 1 answer there was the robot's map."""
+        correct = answers.get((scenario, MAP_ITEM)) == self.scenarios[scenario]["true_map"]
+        return tuple(item for item in self.questionnaire.pages[page].items
+                     if correct or not item.only_if_correct)
+
+    def steps(self, participant: Participant, answers: Mapping[tuple[str, str], str]
+              ) -> Iterator[Step]:
+        """Every page the participant answers, in order, given the answers so far."""
+        for position, visit in enumerate(participant.visits):
+            for page in range(len(self.questionnaire.pages)):
+                items = self.asked(visit.scenario, page, answers)
+                if items:
+                    yield Step(position, visit, page, items)
+
+    def current(self, participant: Participant, answers: Mapping[tuple[str, str], str]
+                ) -> Step | None:
+        """The first page not answered yet; None once the participant has finished."""
+        return next((step for step in self.steps(participant, answers)
+                     if any((step.visit.scenario, item.id) not in answers
+                            for item in step.items)), None)
+
+    def where(self, code: str) -> tuple[Participant, Step | None]:
+        participant = self.participant(code)
+        return participant, self.current(participant, self.store.answers_of(participant.id))
+
+    # -- a submitted page -----------------------------------------------------------------
+
+    def submit(self, code: str, form: Mapping[str, Sequence[str]]) -> bool:
+        """Store one page's answers; True if stored, False if the same answers were stored
+        before (a replay). A :class:`Refused` changes nothing."""
+        participant = self.participant(code)
+        scenario, condition, page = (_one(form, name) for name in FORM_FIELDS)
+        visit = next((v for v in participant.visits if v.scenario == scenario), None)
+        if visit is None:
+            raise Refused(400, f"scenario {shown(scenario)} is not in participant "
+                               f"{participant.id}'s schedule; reload the page")
+        if condition != visit.condition:
+            raise Refused(400, f"condition {shown(condition)}: participant {participant.id} "
+                               f"sees scenario {scenario} under another condition; reload the "
+                               "page")
+        pages = len(self.questionnaire.pages)
+        if not (page.isdigit() and int(page) < pages):
+            raise Refused(400, f"page {shown(page)}: allowed: 0 to {pages - 1}")
+        page_number = int(page)
+        with self.store.writing() as db:
+            db.execute("BEGIN IMMEDIATE")  # where they are is read under the write lock
+            answers = self.store.answers_of(participant.id, db)
+            items = self.asked(scenario, page_number, answers)
+            stored = [(scenario, item.id) in answers for item in items]
+            if items and all(stored):
+                sent = {name: values for name, values in form.items() if name not in FORM_FIELDS}
+                if sent != {item.id: [answers[scenario, item.id]] for item in items}:
+                    raise Refused(409, f"page {page_number} of scenario {scenario} was answered "
+                                       "before with other answers; answers are final")
+                return False
+            step = self.current(participant, answers)
+            if step is None:
+                raise Refused(410, f"participant {participant.id} has finished the study; "
+                                   "nothing more is stored")
+            if (step.visit.scenario, step.page) != (scenario, page_number):
+                raise Refused(409, f"page {page_number} of scenario {scenario} is not the page "
+                                   f"participant {participant.id} is on; reload the page")
+            values = self._checked_values(form, items, scenario)
+            self.store.insert(db, [(participant.id, scenario, item.id, visit.condition,
+                                    values[item.id]) for item in items])
+        return True
+
+    def _checked_values(self, form: Mapping[str, Sequence[str]], items: Sequence[Item],
+                        scenario: str) -> dict[str, str]:
+        expected = {item.id for item in items}
+        for name in form:
+            if name not in expected and name not in FORM_FIELDS:
+                raise Refused(422, f"{shown(name)}: not a question of this page; allowed: "
+                                   f"{', '.join(sorted(expected))}")
+        values = {}
+        for item in items:
+            if item.id not in form:
+                raise Refused(422, f"{item.id}: not answered; every question of the page needs "
+                                   "an answer")
+            value = _one(form, item.id)
+            allowed = item.allowed(self.map_ids(scenario))
+            if value not in allowed:
+                shown_allowed = ("1 to 7" if item.kind == "rating"
+                                 else ", ".join(allowed))
+                raise Refused(422, f"{item.id}: got {shown(value)}; allowed: {shown_allowed}")
+            values[item.id] = value
+        return values
+
+    # -- the experimenter's view ----------------------------------------------------------
+
+    def progress(self) -> list[dict]:
+        """Per participant, in schedule order: pages answered of pages to answer, and when
+        they last answered."""
+        by_participant: dict[str, dict] = {}
+        last: dict[str, float] = {}
+        for participant, scenario, item, _, value, at in self.store.all_answers():
+            by_participant.setdefault(participant, {})[scenario, item] = value
+            last[participant] = max(at, last.get(participant, 0.0))
+        rows = []
+        for p in self.participants.values():
+            answers = by_participant.get(p.id, {})
+            steps = list(self.steps(p, answers))
+            done = sum(all((s.visit.scenario, i.id) in answers for i in s.items) for s in steps)
+            rows.append({"participant": p.id, "code": p.code, "answered": done,
+                         "pages": len(steps), "finished": done == len(steps),
+                         "last_answer": last.get(p.id)})
+        return rows
+
+    def export(self, path: str | Path | None = None) -> tuple[Path, int]:
+        """Write the answers file ``xar analyze`` reads (default ``STUDY/answers.csv``): a row
+        per participant and scenario whose question 1 is answered, ratings empty where not
+        asked or not answered yet. Returns the path and the number of rows."""
+        ratings = [item.id for item in self.questionnaire.items if item.kind == "rating"]
+        answers: dict[tuple[str, str], dict[str, str]] = {}
+        for participant, scenario, item, _, value, _ in self.store.all_answers():
+            answers.setdefault((participant, scenario), {})[item] = value
+        text = io.StringIO()
+        writer = csv.writer(text, lineterminator="\n")
+        writer.writerow(["participant", "condition", "scenario", "true_map", "q1_answer",
+                         *ratings])
+        rows = 0
+        for p in self.participants.values():
+            for visit in p.visits:
+                given = answers.get((p.id, visit.scenario), {})
+                if MAP_ITEM not in given:
+                    continue
+                writer.writerow([p.id, visit.condition, visit.scenario,
+                                 self.scenarios[visit.scenario]["true_map"], given[MAP_ITEM],
+                                 *(given.get(r, "") for r in ratings)])
+                rows += 1
+        target = Path(path) if path is not None else self.folder / "answers.csv"
+        try:
+            write_atomic(target, lambda tmp: tmp.write_text(text.getvalue(), encoding="utf-8"))
+        except OSError as exc:
+            raise StudyError(f"--out: cannot write {target} ({exc.strerror}); allowed: a file "
+                             "in a folder you can write to") from None
+        return target, rows
+
+    def _check_stored(self) -> None:
+        """Every stored answer belongs to a visit of the schedule (an edited schedule that
+        moved a participant's answered scenario to another condition is refused)."""
+        for participant, scenario, item, condition, _, _ in self.store.all_answers():
+            p = self.participants.get(participant)
+            if p is None or Visit(scenario, condition) not in p.visits:
+                raise StudyError(f"{self.folder / 'schedule.csv'}: participant {participant} "
+                                 f"answered scenario {scenario} under condition {condition}, "
+                                 "which the schedule no longer says; restore the schedule")
+
+
+def _one(form: Mapping[str, Sequence[str]], name: str) -> str:
+    values = form.get(name)
+    if not values:
+        raise Refused(422 if name not in FORM_FIELDS else 400,
+                      f"{name}: missing from the form; reload the page")
+    if len(values) > 1:
+        raise Refused(422, f"{name}: sent {len(values)} times; allowed: one answer")
+    return values[0]
+
+
+def read_schedule(path: Path, scenarios: Mapping[str, dict], conditions: Sequence[str]
+                  ) -> dict[str, Participant]:
+    """The participants of ``schedule.csv``, by id, each with their visits in order; a
+    :class:`StudyError` names the row and column of anything wrong."""
+    data = read_bounded(path, MAX_SCHEDULE_BYTES, StudyError, "schedule", "a schedule.csv")
+    try:
+        rows = list(csv.reader(io.StringIO(data.decode("utf-8-sig"), newline=""), strict=True))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise StudyError(f"{path}: not a UTF-8 CSV file ({exc}); write it as xar study does")
+    if not rows or tuple(c.strip() for c in rows[0]) != SCHEDULE_COLUMNS:
+        raise StudyError(f"{path}: header: allowed: {', '.join(SCHEDULE_COLUMNS)}")
+    visits: dict[str, list[tuple[int, Visit]]] = {}
+    codes: dict[str, str] = {}          # code -> participant
+    own_codes: dict[str, set[str]] = {}  # participant -> codes
+    for line, row in enumerate(rows[1:], start=2):
+        if not any(cell.strip() for cell in row):
+            continue
+        if len(row) != len(SCHEDULE_COLUMNS):
+            raise StudyError(f"{path}: row {line}: {len(row)} cells; allowed: "
+                             f"{len(SCHEDULE_COLUMNS)} ({', '.join(SCHEDULE_COLUMNS)})")
+        participant, code, order, scenario, condition = (cell.strip() for cell in row)
+        where = f"{path}: row {line}"
+        if not PARTICIPANT_ID.fullmatch(participant):
+            raise StudyError(f"{where}: participant {shown(participant)}; allowed: letters, "
+                             "digits, _ and -")
+        if not CODE.fullmatch(code):
+            raise StudyError(f"{where}: code {shown(code)}; allowed: 4 to 64 letters and "
+                             "digits")
+        if codes.setdefault(code, participant) != participant:
+            raise StudyError(f"{where}: code {code} is also participant {codes[code]}'s; "
+                             "each participant needs their own")
+        own_codes.setdefault(participant, set()).add(code)
+        if scenario not in scenarios:
+            raise StudyError(f"{where}: scenario {shown(scenario)}; allowed: "
+                             f"{', '.join(scenarios)}")
+        if condition not in conditions:
+            raise StudyError(f"{where}: condition {shown(condition)}; allowed: "
+                             f"{', '.join(conditions)}")
+        if not order.isdigit():
+            raise StudyError(f"{where}: order {shown(order)}; allowed: 1, 2, 3, ...")
+        seen = visits.setdefault(participant, [])
+        if any(v.scenario == scenario for _, v in seen):
+            raise StudyError(f"{where}: participant {participant} sees scenario {scenario} "
+                             "twice; allowed: each scenario once")
+        seen.append((int(order), Visit(scenario, condition)))
+    participants = {}
+    for participant, numbered in visits.items():
+        numbered.sort(key=lambda pair: pair[0])
+        if [n for n, _ in numbered] != list(range(1, len(numbered) + 1)):
+            raise StudyError(f"{path}: participant {participant}: orders "
+                             f"{[n for n, _ in numbered]}; allowed: 1, 2, ... each once")
+        own = sorted(own_codes[participant])
+        if len(own) != 1:
+            raise StudyError(f"{path}: participant {participant} has {len(own)} codes "
+                             f"({', '.join(own)}); allowed: one")
+        participants[participant] = Participant(participant, own[0],
+                                                tuple(v for _, v in numbered))
+    if not participants:
+        raise StudyError(f"{path}: no participants; prepare the study again")
+    return participants
