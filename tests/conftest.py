@@ -1,4 +1,8 @@
+from pathlib import Path
+
 import pytest
+
+from tests.tiny_manifest import write_tiny
 
 from xar_pipeline.envs.keydoor import KeyDoorLayout
 
@@ -14,3 +18,15 @@ def tiny_layout() -> KeyDoorLayout:
     ``#####``
     """
     return KeyDoorLayout(size=5, keys=((1, 1),), door=(2, 2), agent=(1, 2, 3))
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory) -> Path:
+    """A finished run of the tiny manifest (tests/ask, tests/user_study); copy it before
+    writing into it."""
+    from xar_pipeline.run import load_manifest, run_experiment
+
+    root = tmp_path_factory.mktemp("tiny-run")
+    out = root / "tiny"
+    run_experiment(load_manifest(write_tiny(root / "tiny.yaml")), out, log=lambda m: None)
+    return out

@@ -1,25 +1,16 @@
-"""The finished runs the ask tests ask, each made once per test session."""
+"""The finished runs the ask tests ask, each made once per test session (the tiny key/door
+run is ``tiny_run``, in tests/conftest.py)."""
 
 import shutil
 from pathlib import Path
 
 import pytest
 
-from tests.tiny_manifest import write_tiny
 from xar_pipeline.run import load_manifest, run_experiment
 
 #: questions whose plan is one or two steps (the tiny room's goal is at (3,3)), so fast
 GOOD_QUESTION = "why not left at (3,2) facing south with the key, door open?"
 GOOD_STATE = {"x": 3, "y": 1, "direction": "south", "key": True, "door_open": True}
-
-
-@pytest.fixture(scope="session")
-def tiny_run(tmp_path_factory) -> Path:
-    """A finished run of the tiny manifest; copy it before writing into it."""
-    root = tmp_path_factory.mktemp("ask-tiny")
-    out = root / "tiny"
-    run_experiment(load_manifest(write_tiny(root / "tiny.yaml")), out, log=lambda m: None)
-    return out
 
 
 @pytest.fixture(scope="module")

@@ -174,7 +174,7 @@ def test_several_runs_are_told_apart_by_name(served_run, tmp_path):
 
 @pytest.mark.parametrize("folders, says", [
     (["missing"], "no such run folder"),
-    (["tiny", "tiny"], "two run folders are named 'tiny'"),
+    (["tiny", "tiny"], "two folders are named 'tiny'"),
     (["a b"], "is not one; allowed: letters, digits"),  # a run's name is part of its URLs
     ([], "no run folder"),
 ])
