@@ -176,7 +176,7 @@ def test_several_runs_are_told_apart_by_name(served_run, tmp_path):
     (["missing"], "no such run folder"),
     (["tiny", "tiny"], "two folders are named 'tiny'"),
     (["a b"], "is not one; allowed: letters, digits"),  # a run's name is part of its URLs
-    ([], "no run folder"),
+    ([], "no run or study folder"),
 ])
 def test_a_folder_that_cannot_be_served_is_an_ask_error(served_run, tmp_path, folders, says):
     if "a b" in folders:
