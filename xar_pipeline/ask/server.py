@@ -288,8 +288,9 @@ def serve(folders: list[Path], host: str = "127.0.0.1", port: int = 8000) -> Non
     url = f"http://{where}:{port}"
     studies = [Path(f) for f in folders if (Path(f) / "study.json").is_file()]
     runs = len(folders) - len(studies)
-    print(f"xar serve: {url}/ ({runs} run folder{'s' if runs != 1 else ''}, {len(studies)} "
-          f"stud{'ies' if len(studies) != 1 else 'y'}); Ctrl-C stops it", flush=True)
+    served = [f"{n} {one if n == 1 else many}" for n, one, many in
+              ((runs, "run folder", "run folders"), (len(studies), "study", "studies")) if n]
+    print(f"xar serve: {url}/ ({', '.join(served)}); Ctrl-C stops it", flush=True)
     for study in studies:
         name = quote(study.resolve().name)
         print(f"  study {name}: participants open {url}/studies/{name}/p/CODE (codes in "
