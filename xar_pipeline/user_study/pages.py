@@ -136,8 +136,9 @@ def code_page(action: str) -> str:
 </form>""")
 
 
-def admin_page(study: Study, rows: Sequence[dict], base: str) -> str:
-    """Progress of every participant, and how many finished each scenario per condition."""
+def admin_page(study: Study, rows: Sequence[dict], counts: dict[str, dict[str, int]],
+               base: str) -> str:
+    """Progress of every participant, and how many answered each scenario per condition."""
     finished = sum(r["finished"] for r in rows)
     started = sum(r["answered"] > 0 for r in rows)
 
@@ -152,6 +153,11 @@ def admin_page(study: Study, rows: Sequence[dict], base: str) -> str:
     body = (f"<p>{len(rows)} participants: {finished} finished, {started - finished} under "
             f"way, {len(rows) - started} not started. Export the answers with "
             f"<code>xar study export {escape(str(study.folder))}</code>.</p>"
-            "<table><tr><th>participant</th><th>pages answered</th><th>state</th>"
+            "<h2>Question 1 answered, by scenario and condition</h2><table><tr><th>scenario"
+            "</th>" + "".join(f"<th>{escape(c)}</th>" for c in study.conditions) + "</tr>"
+            + "".join(f"<tr><td>{escape(s)}</td>" + "".join(
+                f"<td>{n}</td>" for n in by_condition.values()) + "</tr>"
+                for s, by_condition in counts.items())
+            + "</table><h2>Participants</h2><table><tr><th>participant</th><th>pages answered</th><th>state</th>"
             f"<th>last answer</th><th>link</th></tr>{lines}</table>")
     return document(f"Study {study.name}: progress", body)

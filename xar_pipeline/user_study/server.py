@@ -89,7 +89,7 @@ def add_study(app: FastAPI, study: Study) -> str:
         if not secrets.compare_digest(given.encode(), study.admin_token.encode()):
             return refused(Refused(403, "the admin page needs the study's token (the file "
                                         "admin_token in the study folder): ?token=..."))
-        return HTMLResponse(admin_page(study, study.progress(), base))
+        return HTMLResponse(admin_page(study, study.progress(), study.seen_counts(), base))
 
     app.mount(images, StaticFiles(directory=study.folder / "images"), name=f"study-{study.name}")
     return base

@@ -237,6 +237,15 @@ class Study:
                          "last_answer": last.get(p.id)})
         return rows
 
+    def seen_counts(self) -> dict[str, dict[str, int]]:
+        """``{scenario: {condition: how many answered its question 1}}``: the balance the
+        schedule planned, as far as the study has got."""
+        counts = {s: {c: 0 for c in self.conditions} for s in self.scenarios}
+        for _, scenario, item, condition, _, _ in self.store.all_answers():
+            if item == MAP_ITEM:
+                counts[scenario][condition] += 1
+        return counts
+
     def export(self, path: str | Path | None = None) -> tuple[Path, int]:
         """Write the answers file ``xar analyze`` reads (default ``STUDY/answers.csv``): a row
         per participant and scenario whose question 1 is answered, ratings empty where not
