@@ -308,7 +308,10 @@ def bound_socket(host: str, port: int) -> socket.socket:
     """A listening socket on ``host:port``, or a :class:`ServeError` saying why not."""
     if not 0 <= port <= 65535:
         raise ServeError(f"--port {port}: not a port; allowed: 0..65535")
-    listening = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+    # IPPROTO_TCP: asyncio turns on TCP_NODELAY only for sockets of that proto; without it
+    # every reply after the first on a kept-alive connection waited ~40 ms (Nagle)
+    listening = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET,
+                              socket.SOCK_STREAM, socket.IPPROTO_TCP)
     listening.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn's own
     try:
         listening.bind((host, port))

@@ -147,10 +147,19 @@ def render_strip(room, scenes: Sequence[Scene], possible: Sequence[Sequence[Edge
             for n, (scene, marks) in enumerate(zip(scenes, possible), start=1)]
 
 
-def render_room(layout: KeyDoorLayout, path: Path) -> Path:
+def render_room(layout: KeyDoorLayout, path: Path, coordinates: bool = False) -> Path:
     """A PNG of the whole room, with the agent at its start (the layout's ``agent``), from
-    MiniGrid's own renderer: a scenario's first state, or a map a user study shows."""
+    MiniGrid's own renderer: a scenario's first state, or a map a user study shows. With
+    ``coordinates``, the outer wall is numbered (x along the top, y down the left side), so
+    that a person can find "(2,3)" without counting cells."""
     env = KeyDoorEnv(size=layout.size, layouts=[layout], render_mode="rgb_array")
     env.reset(seed=0)
     frame = Image.fromarray(env.get_frame(highlight=False))
+    if coordinates:
+        draw, tile = ImageDraw.Draw(frame), frame.width // layout.size
+        font = ImageFont.load_default(size=tile // 2)
+        for i in range(1, layout.size - 1):
+            middle = i * tile + tile // 2
+            draw.text((middle, tile // 2), str(i), fill="white", font=font, anchor="mm")
+            draw.text((tile // 2, middle), str(i), fill="white", font=font, anchor="mm")
     return write_atomic(path, lambda tmp: frame.save(tmp, format="PNG"))

@@ -20,16 +20,18 @@ header { padding: .7em 1.2em; border-bottom: 1px solid var(--line); background: 
          display: flex; gap: 1.5em; align-items: baseline; }
 header h1 { font-size: 1.1em; margin: 0; }
 header .where { color: var(--muted); }
-main { max-width: 980px; padding: 1em 1.2em 3em; }
+main { max-width: 980px; margin: 0 auto; padding: 1em 1.2em 3em; }
 h2 { font-size: 1.05em; margin: 1.4em 0 .5em; }
 .situation { display: flex; gap: 1.4em; flex-wrap: wrap; align-items: flex-start; }
+.situation > div { flex: 1 1 22em; }
 .situation img { width: 224px; height: 224px; image-rendering: pixelated; }
 .panels { display: flex; gap: .8em; flex-wrap: wrap; }
 .panels img { width: 224px; }
 blockquote { margin: .4em 0; padding: .5em .9em; border-left: 4px solid var(--accent);
              background: #f3f6fb; font-size: 1.05em; }
 fieldset { border: 1px solid var(--line); border-radius: 6px; margin: 1em 0; padding: .6em 1em; }
-legend { font-weight: 600; padding: 0 .3em; }
+legend { font-weight: 600; float: left; width: 100%; padding: 0 0 .5em; }
+legend + * { clear: both; }
 .maps { display: flex; gap: 1em; flex-wrap: wrap; }
 .maps label { display: flex; flex-direction: column; align-items: center; gap: .3em;
               border: 2px solid transparent; border-radius: 6px; padding: .3em; cursor: pointer; }
@@ -37,7 +39,10 @@ legend { font-weight: 600; padding: 0 .3em; }
 .maps img { width: 168px; height: 168px; }
 .scale { display: flex; gap: .7em; align-items: center; flex-wrap: wrap; }
 .scale label { display: flex; flex-direction: column; align-items: center; font-size: .9em; }
-.scale .end { color: var(--muted); font-size: .9em; max-width: 11em; }
+.scale .end { color: var(--muted); font-size: .9em; flex: 0 0 9em; }
+.scale .end:first-child { text-align: right; }
+.scale label { min-width: 2em; cursor: pointer; }
+.scale input { width: 1.15em; height: 1.15em; }
 button { font: inherit; font-weight: 600; padding: .5em 1.6em; border-radius: 4px;
          border: 1px solid var(--accent); background: var(--accent); color: #fff; cursor: pointer; }
 table { border-collapse: collapse; font-size: .92em; }
@@ -81,8 +86,8 @@ def participant_page(study: Study, code: str, step: Step, images: str) -> str:
   <div><p>This is the room as you know it. The robot is the red triangle; it points the way
   the robot faces. Its next action: <strong>{escape(robot["next_action"])}</strong>.</p>
   <p>You asked the robot:</p>{queries}
-  <p class="note">A cell (x,y) is counted from the top-left floor cell, (1,1): x to the right,
-  y down.</p></div>
+  <p class="note">A cell (x,y) is x along the top edge of the picture and y down its left
+  edge, as numbered there.</p></div>
 </div>
 <h2>The robot's explanation</h2>
 {shown}

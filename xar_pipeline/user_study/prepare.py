@@ -146,14 +146,15 @@ def _scenario_entry(run: Path, folder: Path, scenario: ScenarioResult, seed: int
     user = scenario.user_model
     agent = scenario.layout.agent
     believed = KeyDoorLayout(user.true.size, user.true.keys, user.true.door, agent)
-    render_room(believed, folder / images / "situation.png")
+    render_room(believed, folder / images / "situation.png", coordinates=True)
     rooms = candidate_rooms(scenario.layout, user.family, [user.true, user.estimate.room])
     order = np.random.default_rng(seed).permutation(len(rooms))
     maps = []
     for i in order:
         room = rooms[i]
         image = images / f"map_{room.layout_id}.png"
-        render_room(KeyDoorLayout(room.size, room.keys, room.door, agent), folder / image)
+        render_room(KeyDoorLayout(room.size, room.keys, room.door, agent), folder / image,
+                    coordinates=True)
         maps.append({"id": room.layout_id, "image": str(image)})
     first = scenario.scenes[0]
     state = tuple(first.transition.state)

@@ -46,9 +46,9 @@ pages:
       - id: q1
         kind: map
         text: >-
-          Which of the following four maps do you think is the map of the room the robot is
-          in? The correct answer is always one of these; if you do not know, choose
-          "I don't know".
+          Which of the following maps do you think is the map of the room the robot is in?
+          The correct answer is always one of these; if you do not know, choose "I don't
+          know".
   - title: The explanation
     items:
       - id: q2

@@ -45,10 +45,10 @@ class AnswerStore:
     def __init__(self, path: Path, study_id: str, questionnaire: str):
         self.path = Path(path)
         self._local = threading.local()
+        self._lock = threading.Lock()
         try:
+            self._connection().executescript(SCHEMA)
             with self.writing() as db:
-                db.executescript(SCHEMA)
-                db.execute("BEGIN IMMEDIATE")
                 for key, value in (("study_id", study_id), ("questionnaire", questionnaire)):
                     db.execute("INSERT OR IGNORE INTO study VALUES (?, ?)", (key, value))
                 stored = dict(db.execute("SELECT key, value FROM study"))
@@ -75,17 +75,20 @@ class AnswerStore:
 
     @contextmanager
     def writing(self) -> Iterator[sqlite3.Connection]:
-        """The thread's connection; a transaction begun in the block is committed on leaving
-        it, or rolled back if the block raises."""
+        """The thread's connection in a write transaction (``BEGIN IMMEDIATE``: it holds the
+        database's write lock from the start), committed on leaving the block, or rolled back
+        if the block raises. The threads of one server queue on a lock of their own first:
+        SQLite's busy handler polls with sleeps of up to 100 ms, a queue wakes the next
+        writer at once."""
         db = self._connection()
-        try:
-            yield db
-            if db.in_transaction:
-                db.execute("COMMIT")
-        except BaseException:
-            if db.in_transaction:
+        with self._lock:
+            db.execute("BEGIN IMMEDIATE")
+            try:
+                yield db
+            except BaseException:
                 db.execute("ROLLBACK")
-            raise
+                raise
+            db.execute("COMMIT")
 
     def answers_of(self, participant: str, db: sqlite3.Connection | None = None
                    ) -> dict[tuple[str, str], str]:

@@ -173,8 +173,7 @@ class Study:
         if not (page.isdigit() and int(page) < pages):
             raise Refused(400, f"page {shown(page)}: allowed: 0 to {pages - 1}")
         page_number = int(page)
-        with self.store.writing() as db:
-            db.execute("BEGIN IMMEDIATE")  # where they are is read under the write lock
+        with self.store.writing() as db:  # where they are is read under the write lock
             answers = self.store.answers_of(participant.id, db)
             items = self.asked(scenario, page_number, answers)
             stored = [(scenario, item.id) in answers for item in items]
