@@ -83,8 +83,12 @@ def prepare_study(run_dir: str | Path, out: str | Path, participants: int = 24,
     building = out.with_name(f".{out.name}.preparing-{secrets.token_hex(4)}")
     building.mkdir()
     try:
-        entries = [_scenario_entry(run, building, scenario, derive(seed, i))
-                   for i, scenario in enumerate(chosen)]
+        try:
+            entries = [_scenario_entry(run, building, scenario, derive(seed, i))
+                       for i, scenario in enumerate(chosen)]
+        except OSError as exc:  # a panel of the run missing or unreadable
+            raise StudyError(f"{exc.filename}: cannot be read ({exc.strerror}); the run "
+                             f"folder {run} is incomplete: run its manifest again") from None
         study = {"xar_version": __version__, "study_id": secrets.token_hex(8),
                  "run": str(run.resolve()), "design": design, "medium": medium, "seed": seed,
                  "conditions": conditions, "scenarios": entries}
@@ -94,9 +98,9 @@ def prepare_study(run_dir: str | Path, out: str | Path, participants: int = 24,
                      lambda tmp: tmp.write_text(DEFAULT_YAML, encoding="utf-8"))
         write_atomic(building / "schedule.csv", lambda tmp: tmp.write_text(
             _schedule_csv(visits), encoding="utf-8"))
-        token = building / "admin_token"
-        token.write_text(secrets.token_urlsafe(18) + "\n", encoding="utf-8")
-        token.chmod(0o600)
+        token = os.open(building / "admin_token", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(token, "w", encoding="utf-8") as file:  # readable by its owner only
+            file.write(secrets.token_urlsafe(18) + "\n")
         if out.exists():
             out.rmdir()  # the empty folder the caller made
         os.rename(building, out)

@@ -152,6 +152,11 @@ def load_questionnaire(path: Path) -> Questionnaire:
             raise ManifestError(f"{where}: {seen[members[0]]}.id: {members[0]!r} is the only "
                                 f"item of scale {scale!r}; a scale needs at least 2 items "
                                 f"(or name it {scale!r} alone)")
+    for scale, members in scales.items():
+        if scale in seen:
+            raise ManifestError(f"{where}: {seen[scale]}.id: {scale!r} is also the name of a "
+                                f"scale ({members[0]}, ...); xar analyze needs them apart, so "
+                                "rename one")
     first = [item.id for item in questionnaire.pages[0].items]
     if MAP_ITEM not in first:
         raise ManifestError(f"{where}: pages[0].items: no item {MAP_ITEM!r} (kind map); "

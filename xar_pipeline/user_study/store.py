@@ -59,7 +59,11 @@ class AnswerStore:
             raise StudyError(f"{self.path}: holds the answers of another study (id "
                              f"{stored['study_id']}, this one is {study_id}); move it away "
                              "or serve the study it belongs to")
-        if stored["questionnaire"] != questionnaire:
+        if stored["questionnaire"] != questionnaire and not self.all_answers():
+            with self.writing() as db:  # edited before the first answer: that is allowed
+                db.execute("UPDATE study SET value = ? WHERE key = 'questionnaire'",
+                           (questionnaire,))
+        elif stored["questionnaire"] != questionnaire:
             raise StudyError(f"{self.path}: its answers were given to other questions "
                              "(questionnaire.yaml's items changed since the study started); "
                              "restore the questionnaire, or prepare a new study")

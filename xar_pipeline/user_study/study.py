@@ -170,23 +170,24 @@ class Study:
                                f"sees scenario {scenario} under another condition; reload the "
                                "page")
         pages = len(self.questionnaire.pages)
-        if not (page.isdigit() and int(page) < pages):
+        if not (re.fullmatch(r"[0-9]{1,4}", page) and int(page) < pages):
             raise Refused(400, f"page {shown(page)}: allowed: 0 to {pages - 1}")
         page_number = int(page)
         with self.store.writing() as db:  # where they are is read under the write lock
             answers = self.store.answers_of(participant.id, db)
             items = self.asked(scenario, page_number, answers)
-            stored = [(scenario, item.id) in answers for item in items]
-            if items and all(stored):
+            answered = bool(items) and all((scenario, item.id) in answers for item in items)
+            if answered:
                 sent = {name: values for name, values in form.items() if name not in FORM_FIELDS}
-                if sent != {item.id: [answers[scenario, item.id]] for item in items}:
-                    raise Refused(409, f"page {page_number} of scenario {scenario} was answered "
-                                       "before with other answers; answers are final")
-                return False
+                if sent == {item.id: [answers[scenario, item.id]] for item in items}:
+                    return False  # a replay: acknowledged, nothing stored
             step = self.current(participant, answers)
             if step is None:
                 raise Refused(410, f"participant {participant.id} has finished the study; "
                                    "nothing more is stored")
+            if answered:
+                raise Refused(409, f"page {page_number} of scenario {scenario} was answered "
+                                   "before with other answers; answers are final")
             if (step.visit.scenario, step.page) != (scenario, page_number):
                 raise Refused(409, f"page {page_number} of scenario {scenario} is not the page "
                                    f"participant {participant.id} is on; reload the page")
@@ -334,7 +335,7 @@ def read_schedule(path: Path, scenarios: Mapping[str, dict], conditions: Sequenc
         if condition not in conditions:
             raise StudyError(f"{where}: condition {shown(condition)}; allowed: "
                              f"{', '.join(conditions)}")
-        if not order.isdigit():
+        if not re.fullmatch(r"[0-9]{1,6}", order):
             raise StudyError(f"{where}: order {shown(order)}; allowed: 1, 2, 3, ...")
         seen = visits.setdefault(participant, [])
         if any(v.scenario == scenario for _, v in seen):
