@@ -18,7 +18,7 @@ $(VENV)/.installed: pyproject.toml Makefile
 	$(BIN)/python -c "from karateclub import Graph2Vec"
 	touch $@
 
-# tests/ask/test_browser.py drives the system Chromium through Playwright (`playwright install`
+# tests/*/test_browser.py drive the system Chromium through Playwright (`playwright install`
 # would download browsers of its own). Installed with apt-get where that can be done: Debian, root.
 chromium:
 	@command -v chromium >/dev/null || { \
@@ -26,7 +26,7 @@ chromium:
 	    apt-get update && apt-get install -y --no-install-recommends chromium; \
 	  else \
 	    echo "note: no chromium on PATH and no apt-get as root to install it; install Chromium" \
-	         "(Debian: apt-get install chromium) or tests/ask/test_browser.py fails"; \
+	         "(Debian: apt-get install chromium) or the browser tests (tests/*/test_browser.py) fail"; \
 	  fi; }
 
 demo: setup
