@@ -54,9 +54,11 @@ import torch
 from xar_pipeline.agents.evaluate import plan
 from xar_pipeline.envs.keydoor import (
     ACTION_NAMES,
+    STEP_KINDS,
     KeyDoorDynamics,
     KeyDoorLayout,
     KeyDoorView,
+    step_kinds,
 )
 from xar_pipeline.importance import ImportanceConfig, explain_plan
 from xar_pipeline.run import load_manifest
@@ -86,9 +88,7 @@ QUICK = {"seeds": [0, 1], "rooms": 5, "queries": 1, "truths": 2}
 MAX_QUERIES = 3  # k = 1..3 non-identifying queries
 #: the importance measures a scene may carry: the chosen one, and each one by name
 MEASURES = {"chosen": "importance", "policy": "importance_policy", "replan": "importance_replan"}
-STEP_KINDS = ("key", "door", "goal", "plain before key", "other")
 METHOD_ORDER = ("CAV", "AND-search drawn", "AND-search expected", "posterior")
-PLAIN_MOVES = ("forward", "left", "right")
 
 
 # -- one training per seed, cached -------------------------------------------------------------
@@ -163,23 +163,6 @@ class PlanRecord:
 
     def first(self, kind: str) -> StepRecord | None:
         return next((step for step in self.steps if step.kind == kind), None)
-
-
-def step_kinds(transitions) -> list[str]:
-    """The kind of each step of a plan (one of ``STEP_KINDS``)."""
-    key_step = next((t for t, tr in enumerate(transitions)
-                     if tr.state[3] == 0 and tr.next_state[3] > 0), len(transitions))
-
-    def kind(t: int, tr) -> str:
-        if t == key_step:
-            return "key"
-        if tr.state[4] == 0 and tr.next_state[4] == 1:
-            return "door"
-        if tr.terminated:
-            return "goal"
-        return "plain before key" if t < key_step and tr.action in PLAIN_MOVES else "other"
-
-    return [kind(t, tr) for t, tr in enumerate(transitions)]
 
 
 def scene_measures(scene) -> dict[str, float]:

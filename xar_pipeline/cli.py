@@ -1,7 +1,7 @@
 """The ``xar`` command: ``xar run MANIFEST --out DIR``, ``xar validate MANIFEST``,
 ``xar compare A.graphml B.graphml``, ``xar analyze ANSWERS.csv [--out DIR]``,
 ``xar ask RUN [QUESTION]``, ``xar study RUN --out STUDY``, ``xar study export STUDY``,
-``xar serve FOLDER...`` (runs and studies).
+``xar sweep MANIFEST --seeds 0-19``, ``xar serve FOLDER...`` (runs and studies).
 
 A run's process-wide settings are applied by ``run_experiment`` itself
 (:mod:`xar_pipeline.settings`), so this command and a Python caller get the same results.
@@ -63,6 +63,21 @@ def main(argv: list[str] | None = None) -> int:
                        "(default: every scenario with a user model)")
     study.add_argument("--seed", type=int, default=0, help="seeds the maps' order and the "
                        "random design (default 0)")
+    sweep = commands.add_parser("sweep", help="run a manifest over seeds and settings as Ray "
+                                "tasks, and aggregate the runs (sweep.json, sweep.html)")
+    sweep.add_argument("manifest", nargs="?", help="the manifest to sweep")
+    sweep.add_argument("--seeds", default="0-4", help="root seeds, e.g. 0-19 or 0,3,5-7 "
+                       "(default 0-4)")
+    sweep.add_argument("--set", action="append", default=[], metavar="FIELD=V1,V2",
+                       help="a manifest field and its values, e.g. training.ent_coef=0.01,0.03; "
+                       "repeat for more fields (every combination runs)")
+    sweep.add_argument("--out", help="the sweep's folder (default runs/sweep-MANIFEST)")
+    sweep.add_argument("--address", help="a Ray cluster to run on: auto, HOST:PORT or "
+                       "ray://HOST:PORT (default: a local Ray on this machine)")
+    sweep.add_argument("--cpus", type=int, help="CPUs of the local Ray (default: all); one run "
+                       "a CPU")
+    sweep.add_argument("--aggregate", metavar="DIR", help="only rebuild DIR's sweep.json and "
+                       "sweep.html from its finished runs")
     serve = commands.add_parser("serve", help="the ask page and report of run folders, and "
                                 "the pages of user studies, on a local web server")
     serve.add_argument("runs", nargs="+", metavar="FOLDER", help="run folders and study "
@@ -193,6 +208,36 @@ def _study(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from pathlib import Path
+
+    from xar_pipeline.sweep.plan import SweepError, parse_seeds, parse_setting
+    from xar_pipeline.sweep.run import aggregate_folder, run_sweep
+
+    if args.aggregate is not None:
+        if args.manifest is not None:
+            raise SweepError("--aggregate DIR rebuilds a sweep's figures; give no manifest "
+                             "with it")
+        summary = aggregate_folder(Path(args.aggregate))
+        print(f"wrote {Path(args.aggregate) / 'sweep.html'} ({summary['finished']} of "
+              f"{summary['runs']} runs finished)")
+        return 0
+    if args.manifest is None:
+        raise SweepError("give the manifest to sweep (xar sweep MANIFEST --seeds 0-4), or "
+                         "--aggregate DIR")
+    if args.cpus is not None and args.cpus < 1:
+        raise SweepError(f"--cpus: got {args.cpus}; allowed: 1 or more")
+    out = Path(args.out or f"runs/sweep-{Path(args.manifest).stem}")
+    result = run_sweep(Path(args.manifest), parse_seeds(args.seeds),
+                       [parse_setting(text) for text in args.set], out, args.address,
+                       args.cpus, log=lambda m: print(m, file=sys.stderr))
+    print(f"{len(result.jobs)} runs ({result.skipped} finished before), "
+          f"{len(result.failed)} failed, in {result.seconds:.0f} s; wrote {out / 'sweep.html'}")
+    for name, error in result.failed.items():
+        print(f"failed: {name}: {error} (its log: {out / 'logs' / name}.log)")
+    return 1 if result.failed else 0
+
+
 def _serve(args) -> int:
     from xar_pipeline.ask.server import serve
 
@@ -201,7 +246,7 @@ def _serve(args) -> int:
 
 
 COMMANDS = {"run": _run, "validate": _validate, "compare": _compare, "analyze": _analyze,
-            "ask": _ask, "study": _study, "serve": _serve}
+            "ask": _ask, "study": _study, "sweep": _sweep, "serve": _serve}
 
 if __name__ == "__main__":
     sys.exit(main())

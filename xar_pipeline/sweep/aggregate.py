@@ -1,0 +1,187 @@
+"""A sweep's figures across seeds: ``sweep.json`` and ``sweep.html`` from its run folders.
+
+Per run, :func:`run_metrics` reads the figures of its ``results.json`` (whatever the study
+wrote of them); per setting, each figure's mean and 95 % t interval across the seeds that
+have it. The figures, in groups (one plot each):
+
+- **policy**: success on held-out layouts (sampling, as the agent acts) and greedy, and the
+  training steps to the stop rule;
+- **important steps**: the share of the scenarios' plans whose key / door / goal step is
+  important (the kinds of :func:`~xar_pipeline.envs.keydoor.step_kinds`);
+- **user model**: the share of scenarios whose user map each method (CAV, posterior,
+  AND-search) estimated right;
+- **simulated Table 1**: each simulated observer's question 1 accuracy per condition;
+- **seconds**: each stage's time (the machine's load moves these: compare them within one
+  sweep only).
+
+The interval of a share (every group but the steps and the seconds) is cut to [0, 1].
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import namedtuple
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from xar_pipeline._files import write_json
+from xar_pipeline.envs.keydoor import step_kinds
+from xar_pipeline.evaluation.statistics import mean_interval
+from xar_pipeline.present.plots import save_figure
+from xar_pipeline.present.report import Section, figure, paragraph, table, write_report
+
+SWEEP_JSON, SWEEP_HTML = "sweep.json", "sweep.html"
+IMPORTANT_KINDS = ("key", "door", "goal")
+METHODS = ("cav", "posterior", "and_search")
+SHARE_GROUPS = ("important steps", "user model", "simulated Table 1")
+_Step = namedtuple("_Step", "state action next_state terminated")
+
+
+def run_metrics(results: Mapping[str, Any]) -> dict[str, dict[str, float]]:
+    """``{group: {figure: value}}`` of one run's ``results.json``; a figure the run does not
+    have is left out (a grid-world run has no user model)."""
+    groups: dict[str, dict[str, float]] = {}
+    policy = results.get("policy") or {}
+    for name, value in (("held-out success", policy.get("success_rate")),
+                        ("held-out success, greedy", (policy.get("greedy") or {}).get(
+                            "success_rate")),
+                        ("steps to stop", policy.get("timesteps"))):
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            groups.setdefault("policy", {})[name] = float(value)
+    scenarios = results.get("scenarios") or []
+    plans = [scenario["scenes"] for scenario in scenarios if scenario.get("scenes")
+             and len(scenario["scenes"][0].get("state", ())) == 5]  # key/door states
+    for kind in IMPORTANT_KINDS:
+        flags = [_important(plan, kind) for plan in plans]
+        flags = [flag for flag in flags if flag is not None]
+        if flags:
+            groups.setdefault("important steps", {})[f"{kind} step important"] = \
+                sum(flags) / len(flags)
+    users = [s["user_model"] for s in scenarios if isinstance(s.get("user_model"), dict)]
+    for method in METHODS:
+        right = [u[method]["correct"] for u in users if isinstance(u.get(method), dict)]
+        if right:
+            groups.setdefault("user model", {})[method] = sum(right) / len(right)
+    observers = ((results.get("evaluation") or {}).get("observers") or {})
+    for observer, found in observers.items():
+        for condition, figures in (found.get("by_condition") or {}).items():
+            groups.setdefault("simulated Table 1", {})[f"{observer}: {condition}"] = \
+                float(figures["accuracy"])
+    for stage, seconds in (results.get("timings") or {}).items():
+        if isinstance(seconds, (int, float)):
+            groups.setdefault("seconds", {})[stage] = float(seconds)
+    return groups
+
+
+def _important(plan: Sequence[Mapping], kind: str) -> bool | None:
+    """Whether the plan's first step of ``kind`` is important; None if it has none."""
+    steps = [_Step(tuple(s["state"]), s["action"], tuple(s["next_state"]), s["terminated"])
+             for s in plan]
+    for scene, found in zip(plan, step_kinds(steps)):
+        if found == kind:
+            return bool(scene["important"])
+    return None
+
+
+def aggregate(out: Path, jobs: Sequence, failures: Mapping[str, str] | None = None) -> dict:
+    """``sweep.json`` and ``sweep.html`` in ``out`` from the finished runs of ``jobs``
+    (those without results are counted as missing); returns what sweep.json holds."""
+    settings: dict[str, dict] = {}
+    for job in jobs:
+        entry = settings.setdefault(job.setting.name, {
+            "setting": dict(job.setting.values), "runs": [], "missing": [], "metrics": {}})
+        results_file = job.folder / "results.json"
+        if not job.finished():
+            entry["missing"].append(job.name)
+            continue
+        entry["runs"].append(job.name)
+        results = json.loads(results_file.read_text(encoding="utf-8"))
+        for group, figures in run_metrics(results).items():
+            for name, value in figures.items():
+                entry["metrics"].setdefault(group, {}).setdefault(name, []).append(value)
+    for entry in settings.values():
+        entry["metrics"] = {group: {name: _summary(values, is_share(group, name))
+                                    for name, values in figures.items()}
+                            for group, figures in entry["metrics"].items()}
+    summary = {"runs": len(jobs), "finished": sum(len(e["runs"]) for e in settings.values()),
+               "failed": dict(failures or {}), "settings": settings}
+    write_json(out / SWEEP_JSON, summary)
+    write_report(out / SWEEP_HTML, f"xar sweep: {out.name}", _sections(out, summary))
+    return summary
+
+
+def _summary(values: Sequence[float], share: bool) -> dict[str, Any]:
+    """Mean, 95 % t interval (None for one seed) and the values, across seeds. A share's
+    interval is cut to [0, 1]: with few seeds the t interval of a share can pass its bounds."""
+    found = mean_interval(values)
+    low, high = found.low, found.high
+    if share and low is not None:
+        low, high = max(0.0, low), min(1.0, high)
+    return {"mean": found.mean, "low": low, "high": high, "n": len(values),
+            "values": list(values)}
+
+
+def is_share(group: str, name: str) -> bool:
+    """Whether a figure is a share (of episodes, plans, scenarios or answers) in [0, 1]."""
+    return group in SHARE_GROUPS or name.startswith("held-out success")
+
+
+def _sections(out: Path, summary: dict) -> list[Section]:
+    settings = summary["settings"]
+    names = list(settings)
+    intro = [paragraph(f"{summary['finished']} of {summary['runs']} runs finished; each "
+                       "figure is the mean across seeds with its 95 % t interval.")]
+    for job, error in summary["failed"].items():
+        intro.append(paragraph(f"failed: {job}: {error}", "note"))
+    sections = [Section("Runs", intro + [table(
+        ["setting", "seeds finished", "missing"],
+        [[name, len(e["runs"]), ", ".join(e["missing"]) or "-"] for name, e in settings.items()])])]
+    groups = list(dict.fromkeys(g for e in settings.values() for g in e["metrics"]))
+    for number, group in enumerate(groups):
+        figures = list(dict.fromkeys(f for e in settings.values()
+                                     for f in e["metrics"].get(group, {})))
+        rows = [[name] + [_cell(settings[s]["metrics"].get(group, {}).get(name)) for s in names]
+                for name in figures]
+        plot = _plot(out / "sweep_plots" / f"{number}.png", group, figures, settings)
+        sections.append(Section(group, [table(["figure", *names], rows), figure(plot, group)]))
+    return sections
+
+
+def _cell(found: dict | None) -> str:
+    if found is None:
+        return "-"
+    if found["low"] is None:
+        return f"{found['mean']:.3g} (n={found['n']})"
+    return f"{found['mean']:.3g} [{found['low']:.3g}, {found['high']:.3g}] (n={found['n']})"
+
+
+def _plot(path: Path, group: str, figures: Sequence[str], settings: Mapping[str, dict]) -> Path:
+    """Each figure's mean and interval per setting, as points with error bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(max(5.0, 0.9 * len(figures) + 2), 3.4))
+    width = 0.8 / max(1, len(settings))
+    for i, (name, entry) in enumerate(settings.items()):
+        xs, means, below, above = [], [], [], []
+        for j, figure_name in enumerate(figures):
+            found = entry["metrics"].get(group, {}).get(figure_name)
+            if found is None or not math.isfinite(found["mean"]):
+                continue
+            xs.append(j + (i - (len(settings) - 1) / 2) * width)
+            means.append(found["mean"])
+            low = found["low"] if found["low"] is not None else found["mean"]
+            high = found["high"] if found["high"] is not None else found["mean"]
+            below.append(found["mean"] - low)
+            above.append(high - found["mean"])
+        ax.errorbar(xs, means, yerr=[below, above], fmt="o", capsize=3, label=name)
+    ax.set_xticks(range(len(figures)), figures, rotation=30, ha="right", fontsize=8)
+    ax.set_title(group)
+    ax.grid(axis="y", alpha=0.3)
+    if len(settings) > 1:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -1,0 +1,106 @@
+"""Many independent jobs as Ray tasks, on this machine or a cluster, with a progress bar.
+
+    outcomes = run_tasks(run_job, jobs, address=None, cpus=2)
+
+Ray (https://docs.ray.io) is the distributed engine RL work already runs on (RLlib, Tune);
+xar only hands it tasks. ``address=None`` starts a local Ray with ``cpus`` CPUs;
+``"auto"``, ``"HOST:PORT"`` or ``"ray://HOST:PORT"`` join a running cluster
+(``ray start --head`` on its head node). Each task takes one CPU. A task that fails (an
+exception, or its worker process killed) is retried once, then reported with its error;
+the others go on.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+from tqdm import tqdm
+
+from xar_pipeline.errors import XarError, clipped
+
+#: a failed task is run once more: a worker killed by the machine (memory, a node lost) or a
+#: one-off error gets a second chance; a second failure is the task's own
+RETRIES = 1
+
+
+@dataclass(frozen=True)
+class Outcome:
+    item: Any
+    result: Any = None
+    error: str | None = None  # the last line of what went wrong, after the retry
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def run_tasks(function: Callable[[Any], Any], items: Sequence[Any], *,
+              address: str | None = None, cpus: int | None = None,
+              label: Callable[[Any], str] = str, description: str = "runs") -> list[Outcome]:
+    """``function(item)`` for every item as a Ray task; the outcomes in the order of
+    ``items``. ``function`` must be importable by the workers (a module's function) or
+    defined in the script that calls this."""
+    import ray
+
+    if not items:
+        return []
+    started_here = not ray.is_initialized()
+    if started_here:
+        _start(ray, address, cpus)
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=RETRIES, retry_exceptions=True)(function)
+        pending = {remote.remote(item): i for i, item in enumerate(items)}
+        outcomes: list[Outcome | None] = [None] * len(items)
+        failed = 0
+        with tqdm(total=len(items), desc=description, unit="run", file=sys.stderr,
+                  dynamic_ncols=True) as bar:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                index = pending.pop(done[0])
+                try:
+                    outcomes[index] = Outcome(items[index], ray.get(done[0]))
+                except ray.exceptions.RayError as exc:
+                    failed += 1
+                    outcomes[index] = Outcome(items[index], error=_last_line(exc))
+                    tqdm.write(f"failed after {RETRIES + 1} tries: {label(items[index])}: "
+                               f"{outcomes[index].error}", file=sys.stderr)
+                bar.set_postfix(failed=failed)
+                bar.update()
+        return outcomes  # type: ignore[return-value]
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _start(ray, address: str | None, cpus: int | None) -> None:
+    """``ray.init`` for a local Ray of ``cpus`` CPUs or the cluster at ``address``; a
+    cluster that cannot be reached is an :class:`XarError` of one line."""
+    options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                               "logging_level": "warning"}
+    if address is None:
+        options["num_cpus"] = cpus
+    started = time.perf_counter()
+    try:
+        ray.init(address=address, **options)
+    except (ConnectionError, RuntimeError, ValueError) as exc:
+        raise XarError(f"--address {address}: cannot join a Ray cluster there "
+                       f"({clipped(' '.join(str(exc).split()), 200)}); start one with ray start "
+                       "--head, or leave --address out for a local Ray") from None
+    if address is not None and cpus is not None:
+        print(f"note: --cpus {cpus} is ignored with --address: the cluster has "
+              f"{int(ray.cluster_resources().get('CPU', 0))} CPUs", file=sys.stderr)
+    print(f"ray: {int(ray.cluster_resources().get('CPU', 0))} CPUs, ready in "
+          f"{time.perf_counter() - started:.1f} s", file=sys.stderr)
+
+
+def _last_line(exc: Exception) -> str:
+    """The line a person needs from a Ray error: the exception the task raised, or that its
+    worker died."""
+    cause = getattr(exc, "cause", None)
+    if isinstance(cause, BaseException):
+        return clipped(f"{type(cause).__name__}: {' '.join(str(cause).split())}", 300)
+    lines = [line for line in str(exc).splitlines() if line.strip()]
+    return clipped(lines[-1].strip() if lines else type(exc).__name__, 300)
