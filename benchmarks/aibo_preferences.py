@@ -9,7 +9,10 @@ Wilson interval); the share of seeds where all users are; the median and 10-90% 
 ratio of mean exploiting to mean learning episode length; and, with ``--minutes``, the same for
 other session lengths (``--alpha``: for another learning rate).
 
-Run: ``.venv/bin/python benchmarks/aibo_preferences.py`` (a few seconds for 200 seeds).
+Run: ``.venv/bin/python benchmarks/aibo_preferences.py`` (a few seconds for 200 seeds);
+``--ray [--cpus N] [--address HOST:PORT]`` runs the seeds as Ray tasks (``xar sweep``'s
+engine): the same numbers, though at a few milliseconds a seed Ray's start costs more than it
+saves here.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import numpy as np
 
 from xar_pipeline.envs.aibo import BEHAVIOURS, Preferences, running
 from xar_pipeline.run import load_manifest
+from xar_pipeline.sweep.tasks import add_ray_options, map_seeds
 from xar_pipeline.studies.petrobot.preferences import (
     favourite_sequence,
     user_sessions,
@@ -38,23 +42,30 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return centre - half, centre + half
 
 
-def measure(manifest, seeds: int) -> None:
+def seed_outcome(manifest, seed: int) -> tuple[dict[str, bool], float]:
+    """One seed: whether each user's favourite was recovered, and the exploiting session's
+    mean episode length over the learning sessions'."""
+    learning, exploiting, found = [], [], {}
+    for i, user in enumerate(manifest.users):
+        trained, sessions = user_sessions(manifest, Preferences(user), 2 * (seed * 97 + i),
+                                         2 * (seed * 97 + i) + 1)
+        visited, loop_to, decided = favourite_sequence(trained.agent)
+        found[user.name] = bool(decided and loop_to == 1 and (
+            [BEHAVIOURS[running(s)] for s in visited[1:]] == list(user.favourite)))
+        learning += [x for s in sessions[:-1] for x in s["episode_lengths"]]
+        exploiting += sessions[-1]["episode_lengths"]
+    return found, float(np.mean(exploiting) / np.mean(learning))
+
+
+def measure(manifest, seeds: int, args) -> None:
     recovered = {u.name: 0 for u in manifest.users}
     all_recovered, ratios = 0, []
-    for seed in range(seeds):
-        learning, exploiting, every = [], [], True
-        for i, user in enumerate(manifest.users):
-            trained, sessions = user_sessions(manifest, Preferences(user), 2 * (seed * 97 + i),
-                                             2 * (seed * 97 + i) + 1)
-            visited, loop_to, decided = favourite_sequence(trained.agent)
-            ok = decided and loop_to == 1 and (
-                [BEHAVIOURS[running(s)] for s in visited[1:]] == list(user.favourite))
-            recovered[user.name] += ok
-            every &= ok
-            learning += [x for s in sessions[:-1] for x in s["episode_lengths"]]
-            exploiting += sessions[-1]["episode_lengths"]
-        all_recovered += every
-        ratios.append(np.mean(exploiting) / np.mean(learning))
+    for found, ratio in map_seeds(lambda seed: seed_outcome(manifest, seed), range(seeds),
+                                  args.ray, args.address, args.cpus):
+        for name, ok in found.items():
+            recovered[name] += ok
+        all_recovered += all(found.values())
+        ratios.append(ratio)
     print(f"session {manifest.env.session_minutes:g} min, {seeds} seeds:")
     for name, n in recovered.items():
         low, high = wilson(n, seeds)
@@ -73,6 +84,7 @@ def main() -> None:
                         help="other session lengths to compare")
     parser.add_argument("--alpha", type=float, default=None,
                         help="another learning rate than the manifest's (the paper's 0.5)")
+    add_ray_options(parser)
     args = parser.parse_args()
     manifest = load_manifest(MANIFEST)
     if args.alpha is not None:
@@ -82,7 +94,7 @@ def main() -> None:
     for minutes in [manifest.env.session_minutes, *args.minutes]:
         started = time.perf_counter()
         measure(dataclasses.replace(manifest, env=dataclasses.replace(
-            manifest.env, session_minutes=minutes)), args.seeds)
+            manifest.env, session_minutes=minutes)), args.seeds, args)
         print(f"  ({time.perf_counter() - started:.1f} s)")
 
 

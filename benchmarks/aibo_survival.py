@@ -8,7 +8,9 @@ paper's (95% Wilson interval), how often each battery level's choice differs, th
 smallest learnt margin Q(play) - Q(charge) at the two levels nearest a switch (4 and 3)
 beside the optimal one (value iteration on the ideal world model), and steps per second.
 
-Run: ``.venv/bin/python benchmarks/aibo_survival.py --seeds 20`` (about 5 s a seed).
+Run: ``.venv/bin/python benchmarks/aibo_survival.py --seeds 20`` (about 5 s a seed);
+``--ray [--cpus N] [--address HOST:PORT]`` runs the seeds as Ray tasks (``xar sweep``'s
+engine), side by side: the same numbers.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 from xar_pipeline.envs.aibo import FULL, PLAYING, SURVIVAL_ACTIONS
 from xar_pipeline.run import load_manifest
 from xar_pipeline.studies.petrobot.survival import PAPER_SURVIVAL_TABLE, train
+from xar_pipeline.sweep.tasks import add_ray_options, map_seeds
 
 MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "aibo_survival.yaml"
 
@@ -46,9 +49,17 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return centre - half, centre + half
 
 
+def train_seed(manifest, seed: int) -> tuple[np.ndarray, int, float]:
+    """One seed's learnt Q table, training steps and seconds."""
+    started = time.perf_counter()
+    trained, training = train(manifest, 2 * seed, 2 * seed + 1)
+    return trained.agent.q, training["steps"], time.perf_counter() - started
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=20)
+    add_ray_options(parser)
     args = parser.parse_args()
     manifest = load_manifest(MANIFEST)
     mdp = manifest.env.mdp()
@@ -57,12 +68,11 @@ def main() -> None:
     best = optimal_q(manifest)
     optimal_table = {b: SURVIVAL_ACTIONS[int(np.argmax(best[r]))] for b, r in zip(levels, rows)}
     matches, wrong, margins, steps, seconds = 0, Counter(), {4: [], 3: []}, 0, 0.0
-    for seed in range(args.seeds):
-        started = time.perf_counter()
-        trained, training = train(manifest, 2 * seed, 2 * seed + 1)
-        seconds += time.perf_counter() - started
-        steps += training["steps"]
-        q = trained.agent.q
+    for q, trained_steps, trained_seconds in map_seeds(lambda seed: train_seed(manifest, seed),
+                                                       range(args.seeds), args.ray,
+                                                       args.address, args.cpus):
+        seconds += trained_seconds
+        steps += trained_steps
         table = {b: SURVIVAL_ACTIONS[int(np.argmax(q[r]))] for b, r in zip(levels, rows)}
         matches += table == PAPER_SURVIVAL_TABLE
         wrong.update(b for b in levels if table[b] != PAPER_SURVIVAL_TABLE[b])

@@ -4,6 +4,10 @@ on held-out rooms of several training seeds.
     .venv/bin/python benchmarks/robustness.py [--seeds 0 1 2 3 4] [--rooms 20]
         [--queries 2] [--truths 4] [--cache runs/robustness-cache]
     .venv/bin/python benchmarks/robustness.py --quick   # 2 seeds, 5 rooms, 1 query
+    .venv/bin/python benchmarks/robustness.py --ray [--cpus 2] [--address HOST:PORT]
+
+``--ray`` runs each seed as a Ray task (``xar sweep``'s engine), on a local Ray or, with
+``--address``, on a cluster: the same numbers, the seeds side by side.
 
 Per seed the key/door agent is trained with exactly the training settings of
 ``experiments/paper.yaml`` but that root seed, on that seed's own split of the layouts (as
@@ -67,6 +71,7 @@ from xar_pipeline.studies.keydoor.run import SEEDS
 from xar_pipeline.run.training import TRAINING_MARKER, trained_agent
 from xar_pipeline.studies.keydoor.training import split_layouts
 from xar_pipeline.studies.keydoor.views import scenario_rewards
+from xar_pipeline.sweep.tasks import add_ray_options, map_seeds
 from xar_pipeline.user_model import (
     FAMILIES,
     and_search,
@@ -474,7 +479,9 @@ def parse_args():
     parser.add_argument("--cache", type=Path, default=Path("runs/robustness-cache"))
     parser.add_argument("--quick", action="store_true",
                         help=", ".join(f"{k} {v}" for k, v in QUICK.items()))
+    add_ray_options(parser)
     args = parser.parse_args()
+    args.cache = args.cache.resolve()  # Ray's workers may start elsewhere
     for name, default in (QUICK if args.quick else FULL).items():
         if getattr(args, name) is None:
             setattr(args, name, default)
@@ -491,7 +498,8 @@ def main() -> None:
     def log(message: str) -> None:
         print(message, flush=True)
 
-    results = [run_seed(seed, args, excluded, config, log) for seed in args.seeds]
+    results = map_seeds(lambda seed: run_seed(seed, args, excluded, config, log), args.seeds,
+                        args.ray, args.address, args.cpus)
     print()
     print_report(results, args, config, time.perf_counter() - started)
 

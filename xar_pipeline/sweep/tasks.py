@@ -56,7 +56,7 @@ def run_tasks(function: Callable[[Any], Any], items: Sequence[Any], *,
         outcomes: list[Outcome | None] = [None] * len(items)
         failed = 0
         with tqdm(total=len(items), desc=description, unit="run", file=sys.stderr,
-                  dynamic_ncols=True) as bar:
+                  dynamic_ncols=True, disable=None) as bar:  # None: no bar off a terminal
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
                 index = pending.pop(done[0])
@@ -73,6 +73,30 @@ def run_tasks(function: Callable[[Any], Any], items: Sequence[Any], *,
     finally:
         if started_here:
             ray.shutdown()
+
+
+def map_seeds(function: Callable[[Any], Any], items: Sequence[Any], on_ray: bool = False,
+              address: str | None = None, cpus: int | None = None) -> list[Any]:
+    """``[function(item) for item in items]``, here or (``on_ray``, or an ``address``) as Ray
+    tasks: how a benchmark's seeds go through the sweep's engine. A task that still fails
+    after its retry is raised, as it would be here."""
+    if not on_ray and address is None:
+        return [function(item) for item in items]
+    outcomes = run_tasks(function, items, address=address, cpus=cpus, description="seeds")
+    failed = [outcome for outcome in outcomes if not outcome.ok]
+    if failed:
+        raise RuntimeError(f"{len(failed)} of {len(items)} tasks failed; the first: "
+                           f"{failed[0].item}: {failed[0].error}")
+    return [outcome.result for outcome in outcomes]
+
+
+def add_ray_options(parser) -> None:
+    """A benchmark's ``--ray``, ``--address`` and ``--cpus`` (argparse), for :func:`map_seeds`."""
+    parser.add_argument("--ray", action="store_true", help="run the seeds as Ray tasks on a "
+                        "local Ray (as xar sweep does)")
+    parser.add_argument("--address", help="run the seeds on the Ray cluster at this address "
+                        "(auto, HOST:PORT, ray://HOST:PORT)")
+    parser.add_argument("--cpus", type=int, help="CPUs of the local Ray (default: all)")
 
 
 def _start(ray, address: str | None, cpus: int | None) -> None:
