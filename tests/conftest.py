@@ -1,3 +1,4 @@
+import shutil
 from pathlib import Path
 
 import pytest
@@ -30,3 +31,14 @@ def tiny_run(tmp_path_factory) -> Path:
     out = root / "tiny"
     run_experiment(load_manifest(write_tiny(root / "tiny.yaml")), out, log=lambda m: None)
     return out
+
+
+@pytest.fixture(scope="session")
+def chromium() -> str:
+    """The system Chromium the browser tests drive; a failure, not a skip, where it is
+    missing: the set-up (make test) installs it."""
+    found = shutil.which("chromium")
+    if found is None:
+        pytest.fail("no `chromium` on PATH: the browser tests drive the system Chromium (`make "
+                    "test` installs it on Debian; elsewhere install a Chromium named chromium)")
+    return found

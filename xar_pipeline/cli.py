@@ -188,8 +188,10 @@ def _study(args) -> int:
 
         if args.study is None:
             raise StudyError("xar study export: give the study folder (xar study export STUDY)")
-        path, rows = Study(args.study).export(args.out)
-        print(f"wrote {path} ({rows} rows); analyse it with xar analyze {path}")
+        path, rows, in_progress = Study(args.study, serving=False).export(args.out)
+        unfinished = (f", {in_progress} of a scenario still in progress (ratings not all "
+                      "given yet)" if in_progress else "")
+        print(f"wrote {path} ({rows} rows{unfinished}); analyse it with xar analyze {path}")
         return 0
     from xar_pipeline.user_study.prepare import prepare_study
 

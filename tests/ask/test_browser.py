@@ -2,7 +2,6 @@
 Playwright against a uvicorn server on loopback. Playwright's own browser downloads are not
 used: the set-up (`make setup`) installs the system `chromium` this test launches."""
 
-import shutil
 
 import pytest
 from playwright.sync_api import sync_playwright
@@ -12,16 +11,6 @@ from xar_pipeline.ask.server import create_app, running
 #: seconds to wait for an answer: one question is about a second, more on a loaded machine
 ANSWER_TIMEOUT_MS = 180_000
 PANELS_LOADED = "[...document.querySelectorAll('#conditions img')].every(i => i.complete)"
-
-
-@pytest.fixture(scope="module")
-def chromium():
-    """The system Chromium; a failure, not a skip, where it is missing: the set-up installs it."""
-    found = shutil.which("chromium")
-    if found is None:
-        pytest.fail("no `chromium` on PATH: this test drives the system Chromium (`make test` "
-                    "installs it on Debian; elsewhere install a Chromium named chromium)")
-    return found
 
 
 @pytest.fixture(scope="module")

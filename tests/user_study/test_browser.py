@@ -10,7 +10,6 @@ take part; ``xar study export`` and ``xar analyze`` must give Table 1 the answer
 
 import csv
 import json
-import shutil
 import sqlite3
 import subprocess
 import sys
@@ -29,16 +28,6 @@ PARTICIPANTS = 6  # the tiny run has six conditions and one scenario: one visit 
 GONE = "the server responded with a status of 410"
 ALL_IMAGES_LOADED = "[...document.images].every(i => i.complete)"
 RADIO_GROUPS = "els => [...new Set(els.map(e => e.name))]"
-
-
-@pytest.fixture(scope="module")
-def chromium():
-    """The system Chromium; a failure, not a skip, where it is missing: the set-up installs it."""
-    found = shutil.which("chromium")
-    if found is None:
-        pytest.fail("no `chromium` on PATH: this test drives the system Chromium (`make test` "
-                    "installs it on Debian; elsewhere install a Chromium named chromium)")
-    return found
 
 
 @pytest.fixture(scope="module")

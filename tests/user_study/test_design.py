@@ -67,24 +67,36 @@ def test_williams_known_rows():
 def test_latin_square_known_schedule():
     assert schedule(4, ["a", "b"], ["x", "y"], "latin-square", seed=0) == [
         [Visit("a", "x"), Visit("b", "y")],
-        [Visit("b", "x"), Visit("a", "y")],
-        [Visit("a", "x"), Visit("b", "y")],
+        [Visit("a", "y"), Visit("b", "x")],
+        [Visit("b", "y"), Visit("a", "x")],
         [Visit("b", "x"), Visit("a", "y")],
     ]
 
 
-@pytest.mark.parametrize("n, m, k", [(4, 4, 4), (6, 3, 3), (12, 6, 6), (14, 7, 7), (6, 6, 3)])
+@pytest.mark.parametrize("n, m, k", [(6, 6, 6), (12, 6, 6), (24, 7, 6), (8, 4, 4), (12, 3, 6),
+                                     (36, 6, 6)])
+def test_latin_square_sees_every_condition_equally_often_at_every_position(n, m, k):
+    """A condition tied to a position (the first scenario always under even conditions)
+    would confound the condition with the order; every (position, condition) is n / k."""
+    scenarios, conditions = names(m, k)
+    visits = schedule(n, scenarios, conditions, "latin-square", seed=0)
+    at = Counter((t, v.condition) for participant in visits for t, v in enumerate(participant))
+    assert len(at) == m * k and set(at.values()) == {n // k}
+
+
+@pytest.mark.parametrize("n, m, k", [(16, 4, 4), (18, 3, 3), (36, 6, 6), (98, 7, 7), (6, 6, 3),
+                                     (12, 3, 6)])
 def test_latin_square_orders_are_the_williams_rows(n, m, k):
-    """Participant p's order is Williams row p (mod the rows), condition (p + j) mod k; over a
-    full set of rows each scenario comes first, and follows each other, equally often."""
+    """Participant p's order is Williams row p // k (mod the rows), condition (p + j) mod k;
+    over a full set of rows each scenario comes first, and follows each other, equally often."""
     scenarios, conditions = names(m, k)
     visits = schedule(n, scenarios, conditions, "latin-square", seed=0)
     rows = williams_orders(m)
     for p, participant in enumerate(visits):
-        assert [scenarios.index(v.scenario) for v in participant] == rows[p % len(rows)]
+        assert [scenarios.index(v.scenario) for v in participant] == rows[(p // k) % len(rows)]
         for v in participant:
             assert v.condition == conditions[(p + scenarios.index(v.scenario)) % k]
-    if n % len(rows) == 0:
+    if n % (k * len(rows)) == 0:
         firsts = Counter(participant[0].scenario for participant in visits)
         assert set(firsts.values()) == {n // m}
         pairs = Counter((a.scenario, b.scenario) for participant in visits

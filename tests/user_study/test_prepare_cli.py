@@ -92,7 +92,7 @@ def test_a_two_scenario_study(two_template):
     assert all(len({r["code"] for r in rows if r["participant"] == p}) == 1
                for p in codes(two_template))
     assert visits(two_template, "p001") == [("a", "wmimp"), ("b", "imp")]
-    assert visits(two_template, "p002") == [("b", "compwm"), ("a", "imp")]
+    assert visits(two_template, "p002") == [("a", "imp"), ("b", "compwm")]  # one order a block
     assert [s["id"] for s in spec(two_template)["scenarios"]] == ["a", "b"]
     assert (two_template / "images" / "b" / "situation.png").is_file()
 
@@ -312,7 +312,7 @@ def test_prepare_export_and_analyze_end_to_end(tiny_run, tmp_path):
     answers = tmp_path / "answers.csv"
     exported = xar("study", "export", folder, "--out", answers)
     assert exported.returncode == 0, exported.stderr
-    assert f"wrote {answers} (3 rows)" in exported.stdout
+    assert f"wrote {answers} (3 rows" in exported.stdout
     with open(answers, newline="") as f:
         rows = list(csv.DictReader(f))
     assert [(r["participant"], r["condition"], r["q1_answer"] == right, r["q2"]) for r in rows

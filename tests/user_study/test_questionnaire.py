@@ -37,13 +37,19 @@ def test_the_default_questionnaire(tmp_path):
     assert by_id["q3"].allowed(("m1",)) == tuple("1234567")
 
 
-def test_the_fingerprint_follows_the_items_only(tmp_path):
+def test_the_fingerprint_follows_the_items_and_their_pages(tmp_path):
     base = load_questionnaire(write(tmp_path, DEFAULT_YAML)).fingerprint()
     assert load_questionnaire(write(tmp_path, DEFAULT_YAML)).fingerprint() == base
     retitled = edited("title: The explanation", "title: What the robot said")
     assert load_questionnaire(write(tmp_path, retitled)).fingerprint() == base
     reworded = edited("high: very concise", "high: concise")
     assert load_questionnaire(write(tmp_path, reworded)).fingerprint() != base
+    data = yaml.safe_load(DEFAULT_YAML)  # q4 moved onto the likability page: same items
+    data["pages"][2]["items"].insert(0, data["pages"][1]["items"].pop())
+    moved = load_questionnaire(write(tmp_path, yaml.safe_dump(data)))
+    assert sorted(i.id for i in moved.items) == sorted(
+        i.id for i in load_questionnaire(write(tmp_path, DEFAULT_YAML)).items)
+    assert moved.fingerprint() != base
 
 
 def test_a_shorter_questionnaire_loads(tmp_path):
@@ -147,7 +153,7 @@ BAD_EDITS = {
                                       ["'likability'", "scale"]),
     **{f"reserved id {name}": (changed(setting(1, 1, id=name)),
                                ["pages[1].items[1].id", repr(name)])
-       for name in REQUIRED_COLUMNS},
+       for name in (*REQUIRED_COLUMNS, "page")},  # page: a field of the page's own form
 }
 
 

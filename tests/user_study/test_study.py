@@ -8,6 +8,7 @@ import http.client
 import json
 import os
 import random
+import shutil
 import sqlite3
 from html import escape
 from urllib.parse import urlencode, urlsplit
@@ -62,7 +63,7 @@ def test_a_whole_session_walks_every_page_in_schedule_order(two_study, participa
     code = codes(two_study)[participant]
     url = page_url(two_study, code)
     order = visits(two_study, participant)
-    assert [s for s, _ in order] == (["a", "b"] if participant == "p001" else ["b", "a"])
+    assert [s for s, _ in order] == ["a", "b"]  # the six of a block share their order
     explanations = {s["id"]: s["explanations"] for s in spec(two_study)["scenarios"]}
     expected_rows = []
     for position, (scenario, condition) in enumerate(order):
@@ -211,9 +212,9 @@ BAD = {
     "page missing": (0, dropped("page"), None, 400, ["page"]),
     "page a superscript digit": (0, replaced("page", "\u00b2"), None, 400, ["page"]),
     "page of 5000 digits": (0, replaced("page", "9" * 5000), None, 400, ["page"]),
-    "future page": (0, replaced("page", "2"), None, 409, ["page 2", "not the page"]),
+    "future page": (0, replaced("page", "2"), None, 409, ["not the page"]),
     "future page, its answers": (
-        0, lambda pairs: good_pairs(None, 2), None, 409, ["page 2", "not the page"]),
+        0, lambda pairs: good_pairs(None, 2), None, 409, ["not the page"]),
     "missing answer": (1, dropped("q3"), None, 422, ["q3", "not answered"]),
     "missing q1": (0, dropped("q1"), None, 422, ["q1", "not answered"]),
     "duplicated answer": (1, added("q3", "5"), None, 422, ["q3", "2 times"]),
@@ -440,7 +441,7 @@ def test_the_export_is_what_xar_analyze_reads(study, tmp_path):
     walk("p004", "incompwm", "dont_know")
     walk("p005", "random", right, pages=1)  # left after question 1
     # p006 (all) never started: no row
-    path, rows = opened.export(tmp_path / "out" / "answers.csv")
+    path, rows, _ = opened.export(tmp_path / "out" / "answers.csv")
     assert path == tmp_path / "out" / "answers.csv" and rows == 5
     lines = path.read_text(encoding="utf-8").splitlines()
     assert lines[0] == ("participant,condition,scenario,true_map,q1_answer,"
@@ -463,13 +464,13 @@ def test_the_export_is_what_xar_analyze_reads(study, tmp_path):
     q2 = analysis["table_1"]["q2"]["by_group"]
     assert {c: g["mean"] for c, g in q2.items()} == {"wmimp": 7.0, "imp": 1.0}
     assert answers.scales == {"likability": tuple(f"likability.{n}" for n in range(1, 6))}
-    default, rows_again = opened.export()
+    default, rows_again, _ = opened.export()
     assert default == study / "answers.csv" and rows_again == 5
     assert default.read_text(encoding="utf-8") == path.read_text(encoding="utf-8")
 
 
 def test_an_export_of_a_study_without_answers_has_only_the_header(study, tmp_path):
-    path, rows = Study(study).export(tmp_path / "empty.csv")
+    path, rows, _ = Study(study).export(tmp_path / "empty.csv")
     assert rows == 0
     assert path.read_text(encoding="utf-8").splitlines() == [
         "participant,condition,scenario,true_map,q1_answer," + ",".join(RATING_IDS)]
@@ -665,3 +666,63 @@ def test_an_answers_database_is_written_with_wal(study):
             spec(study)["study_id"]
     finally:
         db.close()
+
+
+# -- what a review found ----------------------------------------------------------------------
+
+def test_a_questionnaire_edited_while_a_server_runs_cannot_slip_past_the_export(study):
+    """The export never takes a questionnaire as the study's: only a server does, before
+    the first answer. (Editing the file, exporting, then answering under the old one used to
+    leave the answers under the new questions' fingerprint.)"""
+    serving = TestClient(create_app([study]), follow_redirects=False)  # questionnaire A
+    text = (study / "questionnaire.yaml").read_text(encoding="utf-8")
+    (study / "questionnaire.yaml").write_text(text.replace("very concise", "concise"),
+                                              encoding="utf-8")  # B
+    Study(study, serving=False).export()  # no answers yet: nothing to refuse, nothing taken
+    answer_page(serving, study, codes(study)["p001"])  # stored under A
+    with pytest.raises(StudyError, match="other questions"):
+        Study(study)
+
+
+def test_the_export_needs_a_served_study(study):
+    with pytest.raises(StudyError, match="no answers yet"):
+        Study(study, serving=False)
+    assert not (study / "answers.sqlite").exists()
+
+
+def test_codes_are_read_whatever_their_case(client, study):
+    code = codes(study)["p001"]
+    assert client.get(page_url(study, code.upper())).status_code == 200
+
+
+def test_a_bearer_token_in_any_case(client, study):
+    token = (study / "admin_token").read_text().strip()
+    reply = client.get(f"/studies/{study.name}/admin", headers={"Authorization": f"bearer {token}"})
+    assert reply.status_code == 200
+
+
+def test_a_refused_page_leads_back_to_the_participant_s_page(client, study):
+    code = codes(study)["p001"]
+    form = answer_page(client, study, code)
+    reply = client.post(page_url(study, code), data={**form, "q1": "dont_know"}
+                        if form["q1"] != "dont_know" else {**form, "q1": true_map(study)})
+    assert reply.status_code == 409
+    assert f'href="{page_url(study, code)}"' in reply.text
+    assert "Go on to your current page" in reply.text
+
+
+def test_a_study_without_its_images_is_one_line(study):
+    shutil.rmtree(study / "images")
+    with pytest.raises(StudyError, match="no images/ folder"):
+        Study(study)
+
+
+def test_a_killed_server_s_answers_are_in_the_database_file_when_reopened(client, study):
+    """Answers a killed server left in answers.sqlite-wal are checkpointed into
+    answers.sqlite when the study is next opened, so a copy of that file alone has them."""
+    answer_page(client, study, codes(study)["p001"])
+    Study(study)  # what the next server (or the export) does first
+    copy = study.parent / "copy.sqlite"
+    shutil.copyfile(study / "answers.sqlite", copy)
+    with sqlite3.connect(copy) as db:
+        assert db.execute("SELECT COUNT(*) FROM answers").fetchone()[0] >= 1

@@ -11,10 +11,10 @@ answers one question; every question it cannot answer is an :class:`AskError` of
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from xar_pipeline.ask.questions import AskError, Question, parse_question, question_text
+from xar_pipeline.run.results import read_results
 
 #: the studies whose run folders can be asked, env.id -> what answers
 ASKABLE = ("keydoor", "gridworld", "aibo_survival", "aibo_preferences")
@@ -25,19 +25,7 @@ def open_run(run_dir: str | Path):
     wrong for a folder that is missing, holds no finished run, or one of a study that cannot
     be asked."""
     run = Path(run_dir).resolve()
-    results_file = run / "results.json"
-    if not run.is_dir():
-        raise AskError(f"{run_dir}: no such run folder; run a manifest into it first "
-                       "(xar run MANIFEST --out DIR)")
-    if not results_file.is_file():
-        raise AskError(f"{run_dir}: holds no results.json, so no finished run to ask about; "
-                       "run the manifest into it first")
-    try:
-        results = json.loads(results_file.read_text(encoding="utf-8"))
-        study = results["manifest"]["env"]["id"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise AskError(f"{results_file}: not the results of a run xar wrote ({exc!r}); run "
-                       "the manifest again") from None
+    results, study = read_results(run, AskError, "to ask about")
     if study not in ASKABLE:
         raise AskError(f"{run_dir}: a run of the {study!r} study; xar ask answers runs of "
                        f"{', '.join(ASKABLE)}")

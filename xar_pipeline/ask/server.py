@@ -34,6 +34,7 @@ from xar_pipeline.ask import AskError, open_run, question_text
 from xar_pipeline.config import FILE_NAME
 from xar_pipeline.errors import XarError, clipped, shown
 from xar_pipeline.user_study.server import add_study
+from xar_pipeline.user_study.study import Study
 
 #: Bodies larger than this are refused before they are parsed: a question is about 300 bytes.
 MAX_BODY_BYTES = 16_384
@@ -136,8 +137,6 @@ def create_app(folders: list[Path]) -> FastAPI:
     """The app serving ``folders``, each a run folder or a study folder (one with a
     ``study.json``), each opened now: a bad folder is an :class:`~xar_pipeline.errors.XarError`
     of one line."""
-    from xar_pipeline.user_study.study import Study
-
     if not folders:
         raise AskError("no run or study folder given; serve at least one")
     askers, studies = {}, {}

@@ -43,3 +43,24 @@ def versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             found[name] = "not installed"
     return found
+
+
+def read_results(run_dir: str | Path, error: type[Exception], purpose: str) -> tuple[dict, str]:
+    """A finished run's ``results.json`` and its study (``env.id``), or ``error`` saying why
+    not: no folder, no results (the run did not finish), or not a file xar wrote. ``purpose``
+    ends the messages: what the caller would do with the run."""
+    import json
+
+    results_file = Path(run_dir) / RESULTS_FILE
+    if not Path(run_dir).is_dir():
+        raise error(f"{run_dir}: no such run folder; run a manifest into it first "
+                    f"(xar run MANIFEST --out DIR) {purpose}")
+    if not results_file.is_file():
+        raise error(f"{run_dir}: holds no results.json, so no finished run {purpose}; run the "
+                    "manifest into it first (xar run MANIFEST --out DIR)")
+    try:
+        results = json.loads(results_file.read_text(encoding="utf-8"))
+        return results, results["manifest"]["env"]["id"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise error(f"{results_file}: not the results of a run xar wrote ({exc!r}); run the "
+                    "manifest again") from None

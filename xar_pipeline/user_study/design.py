@@ -6,9 +6,12 @@ participants must be a multiple of the number of conditions):
 
 - ``latin-square``: participant ``p`` sees scenario ``j`` under condition ``(p + j) mod k``
   (a Latin square over participants and scenarios; with as many scenarios as conditions, each
-  participant sees each condition once), in the order of row ``p`` of a Williams design, so
-  that each scenario comes first, and follows each other one, equally often over a full set of
-  rows (``m`` participants for an even number ``m`` of scenarios, ``2m`` for an odd one).
+  participant sees each condition once), in the order of row ``p // k`` of a Williams design.
+  The ``k`` participants of a block share an order and differ in every scenario's condition,
+  so every condition is also seen equally often at every position of the sequence (an order
+  that moved with ``p`` itself would tie conditions to positions). Over a full set of rows
+  (``k * m`` participants for an even number ``m`` of scenarios, ``2 * k * m`` for an odd
+  one) each scenario comes first, and right after each other one, equally often.
 - ``random``: per scenario, the conditions repeated ``n / k`` times and shuffled (permuted
   blocks), and each participant's order shuffled; seeded, so the same seed gives the same
   schedule.
@@ -60,8 +63,8 @@ def schedule(n_participants: int, scenarios: Sequence[str], conditions: Sequence
     m = len(scenarios)
     if design == "latin-square":
         orders = williams_orders(m)
-        return [[Visit(scenarios[j], conditions[(p + j) % k]) for j in orders[p % len(orders)]]
-                for p in range(n_participants)]
+        return [[Visit(scenarios[j], conditions[(p + j) % k])
+                 for j in orders[(p // k) % len(orders)]] for p in range(n_participants)]
     rng = np.random.default_rng(seed)
     blocks = [rng.permutation(np.repeat(np.arange(k), n_participants // k)) for _ in range(m)]
     return [[Visit(scenarios[j], conditions[blocks[j][p]]) for j in rng.permutation(m)]

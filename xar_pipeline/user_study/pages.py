@@ -65,7 +65,7 @@ def document(title: str, body: str, where: str = "") -> str:
 def participant_page(study: Study, code: str, step: Step, images: str) -> str:
     """The page of ``step``: the situation, the robot's explanation, the page's questions."""
     scenario = study.scenarios[step.visit.scenario]
-    participant = study.by_code[code]
+    participant = study.participant(code)
     robot = scenario["robot"]
     queries = "".join(f"<blockquote>“{escape(q)}”</blockquote>" for q in scenario["queries"])
     explanation = scenario["explanations"][step.visit.condition]
@@ -118,7 +118,7 @@ def _item_html(study: Study, item: Item, step: Step, images: str) -> str:
         return (f'<fieldset><legend>{escape(item.text)}</legend><div class="maps">{options}'
                 "</div></fieldset>")
     points = "".join(f'<label><input type="radio" name="{name}" value="{v}" required>{v}</label>'
-                     for v in range(1, 8))
+                     for v in item.allowed(()))
     return (f'<fieldset><legend>{escape(item.text)}</legend><div class="scale"><span '
             f'class="end">{escape(item.low)}</span>{points}<span class="end">'
             f"{escape(item.high)}</span></div></fieldset>")
@@ -128,9 +128,13 @@ def finished_page(message: str) -> str:
     return document("A robot explains itself", f"<h2>Thank you</h2><p>{escape(message)}</p>")
 
 
-def error_page(status: int, message: str) -> str:
+def error_page(status: int, message: str, current: str | None = None) -> str:
+    """A refusal; ``current``: the participant's own page, to go on from (a reload would
+    send the refused form again)."""
+    onward = (f'<p><a href="{escape(current)}">Go on to your current page</a></p>'
+              if current else "")
     return document("A robot explains itself", f'<p class="error">{escape(message)}</p>'
-                    f"<p>(HTTP {status})</p>")
+                    f"{onward}<p>(HTTP {status})</p>")
 
 
 def code_page(action: str) -> str:

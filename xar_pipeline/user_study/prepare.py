@@ -39,6 +39,7 @@ from xar_pipeline.envs.keydoor import DIRECTION_NAMES, KeyDoorLayout
 from xar_pipeline.errors import StudyError, shown
 from xar_pipeline.evaluation.keydoor import candidate_rooms
 from xar_pipeline.present.panels import render_room
+from xar_pipeline.run.results import read_results
 from xar_pipeline.run.seeds import derive
 from xar_pipeline.studies.keydoor.results import ScenarioResult
 from xar_pipeline.user_study.design import DESIGNS, schedule
@@ -79,54 +80,63 @@ def prepare_study(run_dir: str | Path, out: str | Path, participants: int = 24,
     except ValueError as exc:
         raise StudyError(f"--participants: {exc}") from None
 
-    out.parent.mkdir(parents=True, exist_ok=True)
     building = out.with_name(f".{out.name}.preparing-{secrets.token_hex(4)}")
-    building.mkdir()
     try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        building.mkdir()
+    except OSError as exc:
+        raise StudyError(f"--out {out}: cannot be created ({exc.strerror}); allowed: a new "
+                         "folder in a folder you can write to") from None
+    try:
+        for scenario in chosen:  # before anything is written: a run missing a panel
+            for panel in (p for c in scenario.conditions.values() for p in c.panels):
+                if not (run / panel).is_file():
+                    raise StudyError(f"{run / panel}: missing; the run folder {run} is "
+                                     "incomplete: run its manifest again")
         try:
             entries = [_scenario_entry(run, building, scenario, derive(seed, i))
                        for i, scenario in enumerate(chosen)]
-        except OSError as exc:  # a panel of the run missing or unreadable
-            raise StudyError(f"{exc.filename}: cannot be read ({exc.strerror}); the run "
-                             f"folder {run} is incomplete: run its manifest again") from None
-        study = {"xar_version": __version__, "study_id": secrets.token_hex(8),
-                 "run": str(run.resolve()), "design": design, "medium": medium, "seed": seed,
-                 "conditions": conditions, "scenarios": entries}
-        write_atomic(building / "study.json", lambda tmp: tmp.write_text(
-            json.dumps(study, indent=1), encoding="utf-8"))
-        write_atomic(building / "questionnaire.yaml",
-                     lambda tmp: tmp.write_text(DEFAULT_YAML, encoding="utf-8"))
-        write_atomic(building / "schedule.csv", lambda tmp: tmp.write_text(
-            _schedule_csv(visits), encoding="utf-8"))
-        token = os.open(building / "admin_token", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        with os.fdopen(token, "w", encoding="utf-8") as file:  # readable by its owner only
-            file.write(secrets.token_urlsafe(18) + "\n")
-        if out.exists():
-            out.rmdir()  # the empty folder the caller made
-        os.rename(building, out)
+            study = {"xar_version": __version__, "study_id": secrets.token_hex(8),
+                     "run": str(run.resolve()), "design": design, "medium": medium,
+                     "seed": seed, "conditions": conditions, "scenarios": entries}
+            _write_files(building, study, visits)
+            if out.exists():
+                out.rmdir()  # the empty folder the caller made
+            os.rename(building, out)
+        except OSError as exc:  # a full disk, a folder made read-only meanwhile
+            raise StudyError(f"--out {out}: cannot write {exc.filename or out} "
+                             f"({exc.strerror}); nothing of the study was kept") from None
     finally:
         if building.exists():
             shutil.rmtree(building)
     return out
 
 
+def _write_files(building: Path, study: dict, visits) -> None:
+    """study.json, the questionnaire, the schedule and the admin token, into ``building``."""
+    write_atomic(building / "study.json", lambda tmp: tmp.write_text(
+        json.dumps(study, indent=1), encoding="utf-8"))
+    write_atomic(building / "questionnaire.yaml",
+                 lambda tmp: tmp.write_text(DEFAULT_YAML, encoding="utf-8"))
+    write_atomic(building / "schedule.csv", lambda tmp: tmp.write_text(
+        _schedule_csv(visits), encoding="utf-8"))
+    token = os.open(building / "admin_token", os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(token, "w", encoding="utf-8") as file:  # readable by its owner only
+        file.write(secrets.token_urlsafe(18) + "\n")
+
+
 def _study_scenarios(run: Path, wanted: Sequence[str] | None) -> list[ScenarioResult]:
     """The run's scenarios a study can show: each with a user model (the participant's map)
     and the conditions' explanations."""
-    results_file = run / "results.json"
-    if not results_file.is_file():
-        raise StudyError(f"{run}: holds no results.json, so no finished run to build a study "
-                         "from; run a manifest into it first (xar run MANIFEST --out RUN)")
+    results, study = read_results(run, StudyError, "to build a study from")
+    if study != "keydoor":
+        raise StudyError(f"{run}: a run of the {study!r} study; xar study builds the key/door "
+                         "study's user study (a run of env.id keydoor)")
     try:
-        results = json.loads(results_file.read_text(encoding="utf-8"))
-        study = results["manifest"]["env"]["id"]
-        if study != "keydoor":
-            raise StudyError(f"{run}: a run of the {study!r} study; xar study builds the "
-                             "key/door study's user study (a run of env.id keydoor)")
         found = [ScenarioResult.from_dict(s) for s in results["scenarios"]]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise StudyError(f"{results_file}: not the results of a run xar wrote ({exc!r}); "
-                         "run the manifest again") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise StudyError(f"{run / 'results.json'}: not the results of a run xar wrote "
+                         f"({exc!r}); run the manifest again") from None
     usable = [s for s in found if s.user_model is not None and s.conditions]
     if not usable:
         raise StudyError(f"{run}: no scenario has both a user model (the participant's map) "

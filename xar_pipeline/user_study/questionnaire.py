@@ -27,6 +27,10 @@ from xar_pipeline.errors import ManifestError
 from xar_pipeline.evaluation.analyze import RATING_MAX, RATING_MIN, REQUIRED_COLUMNS
 
 MAP_ITEM = "q1"
+#: the fields a page's form sends beside its answers
+FORM_FIELDS = ("scenario", "condition", "page")
+#: ids an item cannot have: the answers file's own columns and the page form's own fields
+RESERVED_IDS = tuple(dict.fromkeys((*REQUIRED_COLUMNS, *FORM_FIELDS)))
 KINDS = ("map", "rating")
 #: an item id as ``xar analyze`` reads a rating column (``q3``, ``likability.2``)
 ITEM_ID = {"pattern": r"[A-Za-z][A-Za-z0-9_]{0,39}(\.[0-9]{1,3})?",
@@ -111,9 +115,11 @@ class Questionnaire:
         return tuple(item for page in self.pages for item in page.items)
 
     def fingerprint(self) -> str:
-        """A hash of the items: answers collected under one questionnaire are refused under
-        another (an edit after the study started would mix their meanings)."""
-        text = json.dumps(plain([item.__dict__ for item in self.items]), sort_keys=True)
+        """A hash of the pages and their items: answers collected under one questionnaire are
+        refused under another (an edit after the study started would mix their meanings, and
+        an item moved to another page would leave pages half answered)."""
+        text = json.dumps(plain([[item.__dict__ for item in page.items] for page in self.pages]),
+                          sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -133,9 +139,9 @@ def load_questionnaire(path: Path) -> Questionnaire:
                 raise ManifestError(f"{where}: {at}.id: {item.id!r} is also {seen[item.id]}; "
                                     "each item needs its own id")
             seen[item.id] = at
-            if item.id in REQUIRED_COLUMNS:
+            if item.id in RESERVED_IDS:
                 raise ManifestError(f"{where}: {at}.id: {item.id!r} is a column of the answers "
-                                    "file itself; pick another id")
+                                    "file or a field of the page's form; pick another id")
             if (item.kind == "map") != (item.id == MAP_ITEM):
                 raise ManifestError(f"{where}: {at}: question 1 is the one item with kind map "
                                     f"and id {MAP_ITEM!r}; got id {item.id!r}, kind "

@@ -19,7 +19,7 @@ from __future__ import annotations
 import secrets
 from urllib.parse import parse_qs, quote
 
-from fastapi import FastAPI, Query, Request
+from fastapi import FastAPI, Request
 from fastapi.responses import HTMLResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
@@ -43,8 +43,11 @@ def add_study(app: FastAPI, study: Study) -> str:
     base = f"/studies/{quote(study.name)}"
     images = f"{base}/images"
 
-    def refused(exc: Refused) -> HTMLResponse:
-        return HTMLResponse(error_page(exc.status, str(exc)), status_code=exc.status)
+    def refused(exc: Refused, code: str | None = None) -> HTMLResponse:
+        """The refusal's page; for a participant's own code, with the way back to their page."""
+        known = code is not None and exc.status != 404
+        return HTMLResponse(error_page(exc.status, str(exc), f"{base}/p/{quote(code)}"
+                                       if known else None), status_code=exc.status)
 
     @app.get(f"{base}/p/{{code}}", response_class=HTMLResponse)
     def participant(code: str):
@@ -68,7 +71,7 @@ def add_study(app: FastAPI, study: Study) -> str:
         try:
             await run_in_threadpool(study.submit, code, form)  # SQLite blocks: not on the loop
         except Refused as exc:
-            return refused(exc)
+            return refused(exc, code)
         return RedirectResponse(f"{base}/p/{quote(code)}", status_code=303)
 
     @app.get(f"{base}/", response_class=HTMLResponse)
@@ -76,7 +79,7 @@ def add_study(app: FastAPI, study: Study) -> str:
         return HTMLResponse(code_page(f"{base}/start"))
 
     @app.get(f"{base}/start")
-    def start(code: str = Query("", max_length=64)):
+    def start(code: str = ""):  # its pattern (Study.participant) bounds it
         try:
             study.participant(code.strip())
         except Refused as exc:
@@ -84,8 +87,9 @@ def add_study(app: FastAPI, study: Study) -> str:
         return RedirectResponse(f"{base}/p/{quote(code.strip())}", status_code=303)
 
     @app.get(f"{base}/admin", response_class=HTMLResponse)
-    def admin(request: Request, token: str = Query("", max_length=256)):
-        given = token or request.headers.get("authorization", "").removeprefix("Bearer ")
+    def admin(request: Request, token: str = ""):
+        scheme, _, bearer = request.headers.get("authorization", "").partition(" ")
+        given = token or (bearer.strip() if scheme.lower() == "bearer" else "")
         if not secrets.compare_digest(given.encode(), study.admin_token.encode()):
             return refused(Refused(403, "the admin page needs the study's token (the file "
                                         "admin_token in the study folder): ?token=..."))

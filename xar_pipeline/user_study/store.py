@@ -39,34 +39,52 @@ BUSY_TIMEOUT_MS = 30_000
 Answer = tuple[str, str, str, str, str]  # participant, scenario, item, condition, value
 
 
+def database_error(path: Path, exc: sqlite3.DatabaseError) -> StudyError:
+    """What is wrong with the answers database, in one line, and what to do."""
+    reason = " ".join(str(exc).split())
+    if "not a database" in reason or "malformed" in reason or "no such" in reason:
+        return StudyError(f"{path}: not an answers database xar can read ({reason}); move it "
+                          "away to start the study's answers afresh")
+    return StudyError(f"{path}: cannot be opened for writing ({reason}); SQLite needs the "
+                      "study folder writable (for answers.sqlite-wal and -shm beside it): copy "
+                      "the whole folder somewhere writable")
+
+
 class AnswerStore:
     """The answers of one study. Thread-safe: each thread has its own connection."""
 
-    def __init__(self, path: Path, study_id: str, questionnaire: str):
+    def __init__(self, path: Path, study_id: str, questionnaire: str, serving: bool = True):
+        """Open (``serving``: create) the answers of study ``study_id``. ``questionnaire`` is
+        the questions' fingerprint: one that differs from the answers' is refused; before the
+        first answer a server takes it as the study's (an edit then is allowed), a reader
+        (``xar study export``) never changes it. Raises :class:`StudyError`."""
         self.path = Path(path)
         self._local = threading.local()
         self._lock = threading.Lock()
         try:
             self._connection().executescript(SCHEMA)
-            with self.writing() as db:
+            with self.writing() as db:  # read, check and update in one transaction
                 for key, value in (("study_id", study_id), ("questionnaire", questionnaire)):
                     db.execute("INSERT OR IGNORE INTO study VALUES (?, ?)", (key, value))
                 stored = dict(db.execute("SELECT key, value FROM study"))
+                answered = db.execute("SELECT EXISTS (SELECT 1 FROM answers)").fetchone()[0]
+                if (serving and not answered and stored["study_id"] == study_id
+                        and stored["questionnaire"] != questionnaire):
+                    db.execute("UPDATE study SET value = ? WHERE key = 'questionnaire'",
+                               (questionnaire,))
+                    stored["questionnaire"] = questionnaire
+            # answers still in answers.sqlite-wal (a killed server's) into the file itself
+            self._connection().execute("PRAGMA wal_checkpoint(TRUNCATE)")
         except sqlite3.DatabaseError as exc:
-            raise StudyError(f"{self.path}: not an answers database xar can read ({exc}); "
-                             "move it away to start the study's answers afresh") from None
+            raise database_error(self.path, exc) from None
         if stored["study_id"] != study_id:
             raise StudyError(f"{self.path}: holds the answers of another study (id "
                              f"{stored['study_id']}, this one is {study_id}); move it away "
                              "or serve the study it belongs to")
-        if stored["questionnaire"] != questionnaire and not self.all_answers():
-            with self.writing() as db:  # edited before the first answer: that is allowed
-                db.execute("UPDATE study SET value = ? WHERE key = 'questionnaire'",
-                           (questionnaire,))
-        elif stored["questionnaire"] != questionnaire:
+        if stored["questionnaire"] != questionnaire and answered:
             raise StudyError(f"{self.path}: its answers were given to other questions "
-                             "(questionnaire.yaml's items changed since the study started); "
-                             "restore the questionnaire, or prepare a new study")
+                             "(questionnaire.yaml's pages or items changed since the study "
+                             "started); restore the questionnaire, or prepare a new study")
 
     def _connection(self) -> sqlite3.Connection:
         db = getattr(self._local, "db", None)

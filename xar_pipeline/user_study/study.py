@@ -26,26 +26,30 @@ import csv
 import io
 import json
 import re
+import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
 
 from xar_pipeline._files import read_bounded, write_atomic
 from xar_pipeline.errors import StudyError, XarError, shown
+from xar_pipeline.evaluation.analyze import RATING_MAX, RATING_MIN
 from xar_pipeline.user_study.design import Visit
 from xar_pipeline.user_study.questionnaire import (
+    FORM_FIELDS,
     MAP_ITEM,
     Item,
     Questionnaire,
     load_questionnaire,
 )
-from xar_pipeline.user_study.store import AnswerStore
+from xar_pipeline.user_study.store import AnswerStore, database_error
 
 SCHEDULE_COLUMNS = ("participant", "code", "order", "scenario", "condition")
 PARTICIPANT_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 CODE = re.compile(r"[A-Za-z0-9]{4,64}")
-FORM_FIELDS = ("scenario", "condition", "page")
 MAX_STUDY_BYTES = 50_000_000
+#: what a page shows of a scenario, each written by xar study
+SCENARIO_FIELDS = ("situation", "robot", "queries", "true_map", "maps", "explanations")
 MAX_SCHEDULE_BYTES = 50_000_000
 
 
@@ -74,11 +78,17 @@ class Step:
     page: int
     items: tuple[Item, ...]
 
+    def answered(self, answers: Mapping[tuple[str, str], str]) -> bool:
+        return all((self.visit.scenario, item.id) in answers for item in self.items)
+
 
 class Study:
     """The study in ``folder`` (written by ``xar study``), its answers opened or created."""
 
-    def __init__(self, folder: str | Path):
+    def __init__(self, folder: str | Path, serving: bool = True):
+        """``serving``: the server's (the answers are created where there are none yet);
+        otherwise a reader's (``xar study export``: the answers must exist, nothing in them
+        changes)."""
         self.folder = Path(folder).resolve()
         if not (self.folder / "study.json").is_file():
             raise StudyError(f"{folder}: holds no study.json, so no study; prepare one with "
@@ -91,16 +101,25 @@ class Study:
             self.id, self.medium = spec["study_id"], spec["medium"]
             self.conditions = tuple(spec["conditions"])
             self.scenarios = {s["id"]: s for s in spec["scenarios"]}
-            for s in self.scenarios.values():  # every field a page shows, there
-                s["situation"], s["robot"]["next_action"], s["true_map"], s["queries"]
-                self.map_ids(s["id"]), {c: e["panels"] for c, e in s["explanations"].items()}
+            missing = [f"{s['id']}: {name}" for s in self.scenarios.values()
+                       for name in SCENARIO_FIELDS if name not in s]
+            missing += [f"{s['id']}: explanation of {c}" for s in self.scenarios.values()
+                        for c in self.conditions if c not in s.get("explanations", {})]
         except (ValueError, KeyError, TypeError) as exc:
+            missing = [repr(exc)]
+        if missing:
             raise StudyError(f"{self.folder / 'study.json'}: not a study file xar study wrote "
-                             f"({exc!r}); prepare the study again") from None
+                             f"(missing {missing[0]}); prepare the study again")
+        if not (self.folder / "images").is_dir():
+            raise StudyError(f"{self.folder}: has no images/ folder (the pictures its pages "
+                             "show); prepare the study again")
+        if not (self.folder / "questionnaire.yaml").is_file():
+            raise StudyError(f"{self.folder}: has no questionnaire.yaml; restore it (xar study "
+                             "writes the paper's questions into a new study)")
         self.questionnaire: Questionnaire = load_questionnaire(self.folder / "questionnaire.yaml")
         self.participants = read_schedule(self.folder / "schedule.csv", self.scenarios,
                                           self.conditions)
-        self.by_code = {p.code: p for p in self.participants.values()}
+        self.by_code = {p.code.lower(): p for p in self.participants.values()}
         token_file = self.folder / "admin_token"
         try:
             self.admin_token = token_file.read_text(encoding="utf-8").strip()
@@ -110,9 +129,16 @@ class Study:
         if len(self.admin_token) < 16:
             raise StudyError(f"{token_file}: the admin password is shorter than 16 "
                              "characters; write a longer one into it")
-        self.store = AnswerStore(self.folder / "answers.sqlite", self.id,
-                                 self.questionnaire.fingerprint())
-        self._check_stored()
+        database = self.folder / "answers.sqlite"
+        if not serving and not database.is_file():
+            raise StudyError(f"{self.folder}: no answers yet ({database.name} is made when the "
+                             "study is first served: xar serve STUDY)")
+        try:
+            self.store = AnswerStore(database, self.id, self.questionnaire.fingerprint(),
+                                     serving)
+            self._check_stored()
+        except sqlite3.DatabaseError as exc:  # a database of another schema
+            raise database_error(database, exc) from None
 
     # -- what a participant sees ----------------------------------------------------------
 
@@ -120,7 +146,7 @@ class Study:
         return tuple(m["id"] for m in self.scenarios[scenario]["maps"])
 
     def participant(self, code: str) -> Participant:
-        found = self.by_code.get(code) if CODE.fullmatch(code) else None
+        found = self.by_code.get(code.lower()) if CODE.fullmatch(code) else None  # as typed
         if found is None:
             raise Refused(404, f"participant code {shown(code)} is not one of this study's; "
                                "check the link you were given")
@@ -147,8 +173,7 @@ class Study:
                 ) -> Step | None:
         """The first page not answered yet; None once the participant has finished."""
         return next((step for step in self.steps(participant, answers)
-                     if any((step.visit.scenario, item.id) not in answers
-                            for item in step.items)), None)
+                     if not step.answered(answers)), None)
 
     def where(self, code: str) -> tuple[Participant, Step | None]:
         participant = self.participant(code)
@@ -164,36 +189,44 @@ class Study:
         visit = next((v for v in participant.visits if v.scenario == scenario), None)
         if visit is None:
             raise Refused(400, f"scenario {shown(scenario)} is not in participant "
-                               f"{participant.id}'s schedule; reload the page")
+                               f"{participant.id}'s schedule")
         if condition != visit.condition:
             raise Refused(400, f"condition {shown(condition)}: participant {participant.id} "
-                               f"sees scenario {scenario} under another condition; reload the "
-                               "page")
+                               f"sees scenario {scenario} under another condition")
         pages = len(self.questionnaire.pages)
         if not (re.fullmatch(r"[0-9]{1,4}", page) and int(page) < pages):
             raise Refused(400, f"page {shown(page)}: allowed: 0 to {pages - 1}")
         page_number = int(page)
-        with self.store.writing() as db:  # where they are is read under the write lock
-            answers = self.store.answers_of(participant.id, db)
-            items = self.asked(scenario, page_number, answers)
-            answered = bool(items) and all((scenario, item.id) in answers for item in items)
-            if answered:
-                sent = {name: values for name, values in form.items() if name not in FORM_FIELDS}
-                if sent == {item.id: [answers[scenario, item.id]] for item in items}:
-                    return False  # a replay: acknowledged, nothing stored
-            step = self.current(participant, answers)
-            if step is None:
-                raise Refused(410, f"participant {participant.id} has finished the study; "
-                                   "nothing more is stored")
-            if answered:
-                raise Refused(409, f"page {page_number} of scenario {scenario} was answered "
-                                   "before with other answers; answers are final")
-            if (step.visit.scenario, step.page) != (scenario, page_number):
-                raise Refused(409, f"page {page_number} of scenario {scenario} is not the page "
-                                   f"participant {participant.id} is on; reload the page")
-            values = self._checked_values(form, items, scenario)
-            self.store.insert(db, [(participant.id, scenario, item.id, visit.condition,
-                                    values[item.id]) for item in items])
+        try:
+            with self.store.writing() as db:  # where they are is read under the write lock
+                return self._store_page(db, participant, visit, page_number, form)
+        except sqlite3.OperationalError as exc:  # a full disk, a lock held too long
+            raise Refused(503, f"your answers were not saved ({' '.join(str(exc).split())}); "
+                               "please try again in a moment") from None
+
+    def _store_page(self, db, participant: Participant, visit: Visit, page: int,
+                    form: Mapping[str, Sequence[str]]) -> bool:
+        """:meth:`submit` inside its transaction."""
+        answers = self.store.answers_of(participant.id, db)
+        sent = Step(participant.visits.index(visit), visit, page,
+                    self.asked(visit.scenario, page, answers))
+        answered = bool(sent.items) and sent.answered(answers)
+        if answered:
+            given = {name: values for name, values in form.items() if name not in FORM_FIELDS}
+            if given == {item.id: [answers[visit.scenario, item.id]] for item in sent.items}:
+                return False  # a replay: acknowledged, nothing stored
+        current = self.current(participant, answers)
+        if current is None:
+            raise Refused(410, f"participant {participant.id} has finished the study; nothing "
+                               "more is stored")
+        if answered:
+            raise Refused(409, "this page was saved before with other answers, and answers "
+                               "are final")
+        if current != sent:
+            raise Refused(409, "this is not the page you are on (an older tab?)")
+        values = self._checked_values(form, sent.items, visit.scenario)
+        self.store.insert(db, [(participant.id, visit.scenario, item.id, visit.condition,
+                                values[item.id]) for item in sent.items])
         return True
 
     def _checked_values(self, form: Mapping[str, Sequence[str]], items: Sequence[Item],
@@ -211,7 +244,7 @@ class Study:
             value = _one(form, item.id)
             allowed = item.allowed(self.map_ids(scenario))
             if value not in allowed:
-                shown_allowed = ("1 to 7" if item.kind == "rating"
+                shown_allowed = (f"{RATING_MIN} to {RATING_MAX}" if item.kind == "rating"
                                  else ", ".join(allowed))
                 raise Refused(422, f"{item.id}: got {shown(value)}; allowed: {shown_allowed}")
             values[item.id] = value
@@ -231,7 +264,7 @@ class Study:
         for p in self.participants.values():
             answers = by_participant.get(p.id, {})
             steps = list(self.steps(p, answers))
-            done = sum(all((s.visit.scenario, i.id) in answers for i in s.items) for s in steps)
+            done = sum(step.answered(answers) for step in steps)
             rows.append({"participant": p.id, "code": p.code, "answered": done,
                          "pages": len(steps), "finished": done == len(steps),
                          "last_answer": last.get(p.id)})
@@ -246,35 +279,40 @@ class Study:
                 counts[scenario][condition] += 1
         return counts
 
-    def export(self, path: str | Path | None = None) -> tuple[Path, int]:
+    def export(self, path: str | Path | None = None) -> tuple[Path, int, int]:
         """Write the answers file ``xar analyze`` reads (default ``STUDY/answers.csv``): a row
         per participant and scenario whose question 1 is answered, ratings empty where not
-        asked or not answered yet. Returns the path and the number of rows."""
+        asked or not answered yet. Returns the path, the number of rows and how many of them
+        are of a scenario still in progress (some of its pages not answered yet)."""
         ratings = [item.id for item in self.questionnaire.items if item.kind == "rating"]
-        answers: dict[tuple[str, str], dict[str, str]] = {}
+        by_participant: dict[str, dict[tuple[str, str], str]] = {}
         for participant, scenario, item, _, value, _ in self.store.all_answers():
-            answers.setdefault((participant, scenario), {})[item] = value
+            by_participant.setdefault(participant, {})[scenario, item] = value
         text = io.StringIO()
         writer = csv.writer(text, lineterminator="\n")
         writer.writerow(["participant", "condition", "scenario", "true_map", "q1_answer",
                          *ratings])
-        rows = 0
+        rows = in_progress = 0
         for p in self.participants.values():
+            answers = by_participant.get(p.id, {})
+            unfinished = {step.visit.scenario for step in self.steps(p, answers)
+                          if not step.answered(answers)}
             for visit in p.visits:
-                given = answers.get((p.id, visit.scenario), {})
-                if MAP_ITEM not in given:
+                if (visit.scenario, MAP_ITEM) not in answers:
                     continue
                 writer.writerow([p.id, visit.condition, visit.scenario,
-                                 self.scenarios[visit.scenario]["true_map"], given[MAP_ITEM],
-                                 *(given.get(r, "") for r in ratings)])
+                                 self.scenarios[visit.scenario]["true_map"],
+                                 answers[visit.scenario, MAP_ITEM],
+                                 *(answers.get((visit.scenario, r), "") for r in ratings)])
                 rows += 1
+                in_progress += visit.scenario in unfinished
         target = Path(path) if path is not None else self.folder / "answers.csv"
         try:
             write_atomic(target, lambda tmp: tmp.write_text(text.getvalue(), encoding="utf-8"))
         except OSError as exc:
             raise StudyError(f"--out: cannot write {target} ({exc.strerror}); allowed: a file "
                              "in a folder you can write to") from None
-        return target, rows
+        return target, rows, in_progress
 
     def _check_stored(self) -> None:
         """Every stored answer belongs to a visit of the schedule (an edited schedule that
