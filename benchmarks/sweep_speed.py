@@ -3,7 +3,9 @@
     .venv/bin/python benchmarks/sweep_speed.py [--manifest experiments/paper.yaml]
         [--seeds 0-4] [--cpus 2] [--out runs/sweep-speed]
 
-First the runs one after another, each ``xar run`` of the manifest with that root seed into a
+The machine's unit (``machine_unit.py``) is measured before, between and after, and each wall
+time is also given in units of the units either side of it: the machine is shared, and a
+ratio of seconds alone moves with its load. First the runs one after another, each ``xar run`` of the manifest with that root seed into a
 fresh folder (as a user would type them); then ``xar sweep MANIFEST --seeds ... --cpus N`` into
 a fresh folder (Ray's start included). Prints both wall times, their ratio, and whether each
 sweep run's results equal its sequential twin's (timings aside: the same seed gives the same
@@ -25,7 +27,8 @@ from xar_pipeline.config import read_yaml
 from xar_pipeline.sweep.plan import parse_seeds
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from compare_runs import compare  # noqa: E402  (the benchmark beside this one)
+from compare_runs import compare  # noqa: E402  (the benchmarks beside this one)
+from machine_unit import unit_seconds  # noqa: E402
 
 XAR = [sys.executable, "-m", "xar_pipeline.cli"]
 
@@ -42,6 +45,7 @@ def main() -> None:
     sequential, sweep = args.out / "sequential", args.out / "sweep"
     sequential.mkdir(parents=True)
 
+    units = [unit_seconds()]  # the machine's pace before, between and after the two
     started = time.perf_counter()
     for seed in seeds:
         manifest = read_yaml(Path(args.manifest))
@@ -53,19 +57,25 @@ def main() -> None:
         print(f"sequential: seed {seed} done at {time.perf_counter() - started:.0f} s",
               flush=True)
     one_by_one = time.perf_counter() - started
+    units.append(unit_seconds())
 
     started = time.perf_counter()
     subprocess.run([*XAR, "sweep", args.manifest, "--seeds", args.seeds, "--cpus",
                     str(args.cpus), "--out", str(sweep)], check=True,
                    stderr=subprocess.DEVNULL)
     swept = time.perf_counter() - started
+    units.append(unit_seconds())
+    # each wall time in units of the mean of the units measured either side of it
+    sequential_units = one_by_one / ((units[0] + units[1]) / 2)
+    sweep_units = swept / ((units[1] + units[2]) / 2)
 
     same = [not compare(sequential / f"seed-{seed}", sweep / f"seed-{seed}") for seed in seeds]
     print(f"{len(seeds)} runs of {args.manifest}, seeds {args.seeds}")
-    print(f"one after another (xar run each): {one_by_one:.0f} s")
-    print(f"xar sweep --cpus {args.cpus}: {swept:.0f} s")
-    print(f"ratio: the sweep takes {swept / one_by_one:.2f} of the time "
-          f"({one_by_one / swept:.2f}x faster)")
+    print(f"machine unit before, between, after: {', '.join(f'{u:.1f} s' for u in units)}")
+    print(f"one after another (xar run each): {one_by_one:.0f} s = {sequential_units:.1f} units")
+    print(f"xar sweep --cpus {args.cpus}: {swept:.0f} s = {sweep_units:.1f} units")
+    print(f"ratio in seconds: {swept / one_by_one:.2f}; in units: {sweep_units / sequential_units:.2f}"
+          f" (the sweep {sequential_units / sweep_units:.2f}x as fast)")
     print(f"results equal to the sequential run's (timings aside): {sum(same)} of {len(same)}")
     print(f"sweep report: {sweep / 'sweep.html'}")
 

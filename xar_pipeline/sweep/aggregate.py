@@ -4,8 +4,8 @@ Per run, :func:`run_metrics` reads the figures of its ``results.json`` (whatever
 wrote of them); per setting, each figure's mean and 95 % t interval across the seeds that
 have it. The figures, in groups (one plot each):
 
-- **policy**: success on held-out layouts (sampling, as the agent acts) and greedy, and the
-  training steps to the stop rule;
+- **policy**: success on held-out layouts (sampling, as the agent acts) and greedy;
+- **training**: the training steps to the stop rule (or the budget);
 - **important steps**: the share of the scenarios' plans whose key / door / goal step is
   important (the kinds of :func:`~xar_pipeline.envs.keydoor.step_kinds`);
 - **user model**: the share of scenarios whose user map each method (CAV, posterior,
@@ -14,7 +14,8 @@ have it. The figures, in groups (one plot each):
 - **seconds**: each stage's time (the machine's load moves these: compare them within one
   sweep only).
 
-The interval of a share (every group but the steps and the seconds) is cut to [0, 1].
+Every interval is cut to what its figure can be: [0, 1] for a share (every group but the
+training steps and the seconds), at least 0 for the rest.
 """
 
 from __future__ import annotations
@@ -43,12 +44,13 @@ def run_metrics(results: Mapping[str, Any]) -> dict[str, dict[str, float]]:
     have is left out (a grid-world run has no user model)."""
     groups: dict[str, dict[str, float]] = {}
     policy = results.get("policy") or {}
-    for name, value in (("held-out success", policy.get("success_rate")),
-                        ("held-out success, greedy", (policy.get("greedy") or {}).get(
-                            "success_rate")),
-                        ("steps to stop", policy.get("timesteps"))):
+    for group, name, value in (
+            ("policy", "held-out success", policy.get("success_rate")),
+            ("policy", "held-out success, greedy", (policy.get("greedy") or {}).get(
+                "success_rate")),
+            ("training", "steps to stop", policy.get("timesteps"))):
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            groups.setdefault("policy", {})[name] = float(value)
+            groups.setdefault(group, {})[name] = float(value)
     scenarios = results.get("scenarios") or []
     plans = [scenario["scenes"] for scenario in scenarios if scenario.get("scenes")
              and len(scenario["scenes"][0].get("state", ())) == 5]  # key/door states
@@ -112,12 +114,13 @@ def aggregate(out: Path, jobs: Sequence, failures: Mapping[str, str] | None = No
 
 
 def _summary(values: Sequence[float], share: bool) -> dict[str, Any]:
-    """Mean, 95 % t interval (None for one seed) and the values, across seeds. A share's
-    interval is cut to [0, 1]: with few seeds the t interval of a share can pass its bounds."""
+    """Mean, 95 % t interval (None for one seed) and the values, across seeds. The interval
+    is cut to what the figure can be, [0, 1] for a share and at least 0 for the rest: with
+    few seeds a t interval can pass those bounds."""
     found = mean_interval(values)
     low, high = found.low, found.high
-    if share and low is not None:
-        low, high = max(0.0, low), min(1.0, high)
+    if low is not None:  # every figure is at least 0 (steps, seconds), a share at most 1
+        low, high = max(0.0, low), min(1.0, high) if share else high
     return {"mean": found.mean, "low": low, "high": high, "n": len(values),
             "values": list(values)}
 
@@ -157,31 +160,35 @@ def _cell(found: dict | None) -> str:
 
 
 def _plot(path: Path, group: str, figures: Sequence[str], settings: Mapping[str, dict]) -> Path:
-    """Each figure's mean and interval per setting, as points with error bars."""
-    import matplotlib
+    """Each figure's mean and interval per setting, as points with error bars. Figures named
+    ``SERIES: X`` (the simulated Table 1's ``exact: wmimp``) are drawn as one series per
+    SERIES over the X's, so that the observers' conditions line up."""
+    import matplotlib.pyplot as plt  # xar_pipeline.present.plots has chosen the Agg backend
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(max(5.0, 0.9 * len(figures) + 2), 3.4))
-    width = 0.8 / max(1, len(settings))
-    for i, (name, entry) in enumerate(settings.items()):
+    split = [name.split(": ", 1) if ": " in name else ["", name] for name in figures]
+    xs_of = list(dict.fromkeys(x for _, x in split))
+    series = [(name, entry, kind) for name, entry in settings.items()
+              for kind in dict.fromkeys(k for k, _ in split)]
+    fig, ax = plt.subplots(figsize=(max(5.0, 0.8 * len(xs_of) + 2.5), 3.4))
+    width = 0.8 / max(1, len(series))
+    for i, (name, entry, kind) in enumerate(series):
         xs, means, below, above = [], [], [], []
-        for j, figure_name in enumerate(figures):
+        for figure_name, (k, x) in zip(figures, split):
             found = entry["metrics"].get(group, {}).get(figure_name)
-            if found is None or not math.isfinite(found["mean"]):
+            if k != kind or found is None or not math.isfinite(found["mean"]):
                 continue
-            xs.append(j + (i - (len(settings) - 1) / 2) * width)
+            xs.append(xs_of.index(x) + (i - (len(series) - 1) / 2) * width)
             means.append(found["mean"])
             low = found["low"] if found["low"] is not None else found["mean"]
             high = found["high"] if found["high"] is not None else found["mean"]
             below.append(found["mean"] - low)
             above.append(high - found["mean"])
-        ax.errorbar(xs, means, yerr=[below, above], fmt="o", capsize=3, label=name)
-    ax.set_xticks(range(len(figures)), figures, rotation=30, ha="right", fontsize=8)
+        label = ", ".join(part for part in (name if len(settings) > 1 else "", kind) if part)
+        ax.errorbar(xs, means, yerr=[below, above], fmt="o", capsize=3, label=label or None)
+    ax.set_xticks(range(len(xs_of)), xs_of, rotation=30, ha="right", fontsize=8)
     ax.set_title(group)
     ax.grid(axis="y", alpha=0.3)
-    if len(settings) > 1:
+    if len(series) > 1:
         ax.legend(fontsize=7)
     fig.tight_layout()
     return save_figure(fig, path)
