@@ -8,7 +8,6 @@ import json
 import math
 import re
 import statistics
-from pathlib import Path
 
 import pytest
 from scipy import stats
@@ -19,7 +18,8 @@ from xar_pipeline.sweep.plan import parse_setting, plan_sweep
 
 from tests.tiny_manifest import write_tiny
 
-GROUPS = ["policy", "important steps", "user model", "simulated Table 1", "seconds"]
+GROUPS = ["policy", "training", "important steps", "user model", "simulated Table 1",
+          "seconds"]
 
 
 def step(state, action, next_state, important, terminated=False):
@@ -66,46 +66,50 @@ def results(success, greedy, timesteps, plans, users, exact, bounded, train_seco
 #: setting A's three seeds; B's seed 0 (its seed 1 holds another manifest's run, seed 2 none)
 RUNS_A = [
     results(0.2, 0.0, 1000, [plan(True, True, True), plan(False, None, True)],
-            [(True, True, False), (False, True, False)], (1.0, 0.0), 0.5, 1.0),
+            [(True, True, False), (False, True, False)], (1.0, 0.4), 0.5, 1.0),
     results(0.9, 0.0, 2000, [plan(True, False, True), plan(True, None, True)],
-            [(True, True, True), None], (1.0, 1 / 3), 0.25, 2.0),
+            [(True, True, True), None], (1.0, 0.5), 0.25, 2.0),
     results(1.0, 0.0, 9000, [plan(False, True, True), plan(False, False, True)],
-            [(False, True, False), (False, True, True)], (1.0, 1.0), 0.75, 4.5),
+            [(False, True, False), (False, True, True)], (1.0, 0.6), 0.75, 4.5),
 ]
 RUN_B = results(0.5, 1.0, 2048, [plan(True, True, False)], [(True, False, False)],
                 (0.0, 0.5), 0.5, 3.0)
 
 #: what run_metrics must read of each of RUNS_A
 METRICS_A = [
-    {"policy": {"held-out success": 0.2, "held-out success, greedy": 0.0, "steps to stop": 1000},
+    {"policy": {"held-out success": 0.2, "held-out success, greedy": 0.0},
+     "training": {"steps to stop": 1000},
      "important steps": {"key step important": 0.5, "door step important": 1.0,
                          "goal step important": 1.0},
      "user model": {"cav": 0.5, "posterior": 1.0, "and_search": 0.0},
-     "simulated Table 1": {"exact: wmimp": 1.0, "exact: random": 0.0, "bounded_k1: wmimp": 0.5},
+     "simulated Table 1": {"exact: wmimp": 1.0, "exact: random": 0.4, "bounded_k1: wmimp": 0.5},
      "seconds": {"train": 1.0, "evaluate": 0.25}},
-    {"policy": {"held-out success": 0.9, "held-out success, greedy": 0.0, "steps to stop": 2000},
+    {"policy": {"held-out success": 0.9, "held-out success, greedy": 0.0},
+     "training": {"steps to stop": 2000},
      "important steps": {"key step important": 1.0, "door step important": 0.0,
                          "goal step important": 1.0},
      "user model": {"cav": 1.0, "posterior": 1.0, "and_search": 1.0},
-     "simulated Table 1": {"exact: wmimp": 1.0, "exact: random": 1 / 3,
+     "simulated Table 1": {"exact: wmimp": 1.0, "exact: random": 0.5,
                            "bounded_k1: wmimp": 0.25},
      "seconds": {"train": 2.0, "evaluate": 0.25}},
-    {"policy": {"held-out success": 1.0, "held-out success, greedy": 0.0, "steps to stop": 9000},
+    {"policy": {"held-out success": 1.0, "held-out success, greedy": 0.0},
+     "training": {"steps to stop": 9000},
      "important steps": {"key step important": 0.0, "door step important": 0.5,
                          "goal step important": 1.0},
      "user model": {"cav": 0.0, "posterior": 1.0, "and_search": 0.5},
-     "simulated Table 1": {"exact: wmimp": 1.0, "exact: random": 1.0, "bounded_k1: wmimp": 0.75},
+     "simulated Table 1": {"exact: wmimp": 1.0, "exact: random": 0.6, "bounded_k1: wmimp": 0.75},
      "seconds": {"train": 4.5, "evaluate": 0.25}},
 ]
 
 
-def t_interval(values, share):
-    """The 95 % Student t interval of the mean, by hand; a share's cut to [0, 1]."""
+def t_interval(values, share=None):
+    """The 95 % Student t interval of the mean, by hand; with ``share`` given, cut to what
+    the figure can be: [0, 1] for a share, at least 0 for the others (steps, seconds)."""
     n, mean = len(values), statistics.fmean(values)
     half = stats.t.ppf(0.975, n - 1) * statistics.stdev(values) / math.sqrt(n)
     low, high = mean - half, mean + half
-    if share:
-        low, high = max(0.0, low), min(1.0, high)
+    if share is not None:
+        low, high = max(0.0, low), min(1.0, high) if share else high
     return mean, low, high
 
 
@@ -132,7 +136,7 @@ def test_run_metrics_leaves_out_what_a_run_does_not_have():
 
 def test_is_share():
     assert is_share("policy", "held-out success") and is_share("policy", "held-out success, greedy")
-    assert not is_share("policy", "steps to stop") and not is_share("seconds", "train")
+    assert not is_share("training", "steps to stop") and not is_share("seconds", "train")
     assert all(is_share(g, "x") for g in ("important steps", "user model", "simulated Table 1"))
 
 
@@ -163,7 +167,8 @@ def test_sweep_json_known_answers(sweep):
     assert summary["failed"] == {f"{b_name}/seed-2": "RunFolderError: it broke"}
     assert list(summary["settings"]) == [a_name, b_name]
     a, b = summary["settings"][a_name], summary["settings"][b_name]
-    assert a["setting"] == {"training.ent_coef": 0.01} and b["setting"] == {"training.ent_coef": 0.03}
+    assert a["setting"] == {"training.ent_coef": 0.01}
+    assert b["setting"] == {"training.ent_coef": 0.03}
     assert a["runs"] == [f"{a_name}/seed-{s}" for s in range(3)] and a["missing"] == []
     assert b["runs"] == [f"{b_name}/seed-0"]
     assert b["missing"] == [f"{b_name}/seed-1", f"{b_name}/seed-2"]
@@ -185,29 +190,34 @@ def test_sweep_json_known_answers(sweep):
     assert b["metrics"]["user model"]["cav"]["mean"] == 1.0
 
 
-def test_shares_are_clipped_the_other_figures_are_not(sweep):
+def test_intervals_are_cut_to_what_the_figure_can_be(sweep):
     _, _, summary = sweep
     metrics = summary["settings"]["training.ent_coef=0.01"]["metrics"]
-    # held-out success 0.2, 0.9, 1.0: the t interval passes both 0 and 1
-    raw = t_interval([0.2, 0.9, 1.0], share=False)
+    # held-out success 0.2, 0.9, 1.0: the t interval passes both 0 and 1; a share is in [0, 1]
+    raw = t_interval([0.2, 0.9, 1.0])
     assert raw[1] < 0 and raw[2] > 1
     assert (metrics["policy"]["held-out success"]["low"],
             metrics["policy"]["held-out success"]["high"]) == (0.0, 1.0)
     # the same values, all alike: the interval is the point
     assert metrics["policy"]["held-out success, greedy"] == {
         "mean": 0.0, "low": 0.0, "high": 0.0, "n": 3, "values": [0.0, 0.0, 0.0]}
-    # steps to stop and seconds are no shares: their intervals are the t intervals, negative
-    # ends included
-    steps = metrics["policy"]["steps to stop"]
-    assert steps["low"] < 0
-    assert steps["low"] == pytest.approx(t_interval([1000, 2000, 9000], False)[1])
-    assert steps["high"] > 9000
-    assert metrics["seconds"]["train"]["low"] < 0
-    assert metrics["seconds"]["train"]["low"] == pytest.approx(
-        t_interval([1.0, 2.0, 4.5], False)[1])
+    # steps and seconds are no shares: at least 0, with no upper bound
+    steps = metrics["training"]["steps to stop"]
+    raw = t_interval([1000, 2000, 9000])
+    assert raw[1] < 0 and raw[2] > 9000
+    assert (steps["low"], steps["high"]) == (0.0, pytest.approx(raw[2]))
+    raw = t_interval([1.0, 2.0, 4.5])
+    assert raw[1] < 0 and raw[2] > 1
+    assert (metrics["seconds"]["train"]["low"], metrics["seconds"]["train"]["high"]) == (
+        0.0, pytest.approx(raw[2]))
     for group in ("important steps", "user model", "simulated Table 1"):
         for found in metrics[group].values():
             assert 0.0 <= found["low"] <= found["mean"] <= found["high"] <= 1.0
+    # an interval inside the bounds is the t interval itself
+    raw = t_interval([0.4, 0.5, 0.6])
+    assert 0 < raw[1] < raw[2] < 1
+    found = metrics["simulated Table 1"]["exact: random"]
+    assert (found["low"], found["high"]) == (pytest.approx(raw[1]), pytest.approx(raw[2]))
 
 
 def test_sweep_html(sweep):

@@ -14,7 +14,7 @@ import pytest
 
 from xar_pipeline import __version__
 from xar_pipeline.errors import ManifestError
-from xar_pipeline.sweep.plan import (MAX_JOBS, Job, SweepError, job_name, parse_seeds,
+from xar_pipeline.sweep.plan import (MAX_JOBS, SweepError, job_name, parse_seeds,
                                      parse_setting, plan_sweep)
 
 from tests.tiny_manifest import write_tiny
@@ -114,7 +114,8 @@ def test_plan_of_the_paper_manifest(tmp_path):
     # settings in the order given, the last field varying fastest; seeds within each
     first, last = jobs[0], jobs[-1]
     assert first.name == "training.ent_coef=0.01,training.net_arch=[64,64]/seed-0"
-    assert first.folder == tmp_path / "training.ent_coef=0.01,training.net_arch=[64,64]" / "seed-0"
+    assert first.folder == (tmp_path / "training.ent_coef=0.01,training.net_arch=[64,64]"
+                            / "seed-0")
     assert last.name == "training.ent_coef=0.03,training.net_arch=[32]/seed-4"
     assert [job.seed for job in jobs[:5]] == [0, 1, 2, 3, 4]
     assert [job.setting.name for job in jobs[::5]] == [
@@ -139,7 +140,7 @@ def test_plan_of_the_paper_manifest(tmp_path):
 def test_plan_of_seeds_alone(tmp_path):
     jobs = plan_sweep(PAPER, [3, 1], [], tmp_path / "out")
     assert [job.name for job in jobs] == ["seed-3", "seed-1"]
-    assert [job.folder for job in jobs] == [tmp_path / "out" / "seed-3", tmp_path / "out" / "seed-1"]
+    assert [job.folder for job in jobs] == [tmp_path / "out" / f"seed-{s}" for s in (3, 1)]
     assert [job.manifest["seed"] for job in jobs] == [3, 1]
     assert jobs[0].setting.name == "default" and jobs[0].setting.values == ()
     # the manifest is the resolved one: defaults filled in, as results.json records it

@@ -107,7 +107,7 @@ def test_a_sweep_runs_every_seed(first_sweep):
     assert done.returncode == 0, done.stderr
     assert "2 runs: 0 finished before, 2 to run" in done.stderr
     assert "ray: 2 CPUs, ready in" in done.stderr
-    assert f"2 runs (0 finished before), 0 failed, in" in done.stdout
+    assert "2 runs (0 finished before), 0 failed, in" in done.stdout
     assert f"wrote {out / 'sweep.html'}" in done.stdout
     for seed in SEEDS:
         folder = out / f"seed-{seed}"
@@ -201,27 +201,31 @@ def run_job_process(log: Path) -> int | None:
     return None
 
 
-def kill_a_run_in_training(out: Path, sweep: subprocess.Popen, timeout: float = 150
-                           ) -> tuple[int, int]:
-    """Wait for a run that has started (its folder claimed: ``xar-run.json``) and has been
-    training for a second (no ``training.json`` yet), and SIGKILL its worker; its seed and
-    the worker's pid."""
+def kill_a_run(out: Path, sweep: subprocess.Popen, timeout: float = 150
+               ) -> tuple[int, bool]:
+    """SIGKILL the worker of a run that has started (its folder claimed: ``xar-run.json``)
+    and not finished (no ``results.json``): one still training (no ``training.json``) where
+    one is caught so (a tiny run trains for a second or two of its ~10 s), else one past its
+    training. Its seed, and whether it was killed in training."""
     deadline = time.monotonic() + timeout
-    seen: dict[int, float] = {}
     while time.monotonic() < deadline and sweep.poll() is None:
-        for seed in SEEDS:
-            folder = out / f"seed-{seed}"
-            if not (folder / "xar-run.json").exists() or (folder / "training.json").exists():
-                continue
-            if time.monotonic() - seen.setdefault(seed, time.monotonic()) < 1.0:
-                continue
+        started = [seed for seed in SEEDS if (out / f"seed-{seed}" / "xar-run.json").exists()
+                   and not (out / f"seed-{seed}" / "results.json").exists()]
+        training = [seed for seed in started
+                    if not (out / f"seed-{seed}" / "training.json").exists()]
+        unclaimed = [seed for seed in SEEDS
+                     if not (out / f"seed-{seed}" / "xar-run.json").exists()]
+        past_training = not training and not unclaimed  # none left to catch in training
+        for seed in training or (started if past_training else []):
             pid = run_job_process((out / "logs" / f"seed-{seed}.log").resolve())
-            if pid is not None and not (folder / "training.json").exists():
-                os.kill(pid, signal.SIGKILL)
-                assert not (folder / "results.json").exists()
-                return seed, pid
+            if pid is None:
+                continue
+            in_training = not (out / f"seed-{seed}" / "training.json").exists()
+            os.kill(pid, signal.SIGKILL)
+            assert not (out / f"seed-{seed}" / "results.json").exists()
+            return seed, in_training
         time.sleep(0.05)
-    pytest.fail(f"no run in training to kill within {timeout} s (sweep exit {sweep.poll()})")
+    pytest.fail(f"no run to kill within {timeout} s (sweep exit {sweep.poll()})")
 
 
 def test_a_killed_run_is_retried_and_gives_the_same_results(tiny, first_sweep, tmp_path):
@@ -231,7 +235,7 @@ def test_a_killed_run_is_retried_and_gives_the_same_results(tiny, first_sweep, t
                                           "--out", out),
                                  stdout=stdout, stderr=stderr, text=True, env=ray_env())
         try:
-            killed, pid = kill_a_run_in_training(out, sweep)
+            killed, in_training = kill_a_run(out, sweep)
             code = sweep.wait(timeout=300)
         finally:
             if sweep.poll() is None:
@@ -251,8 +255,11 @@ def test_a_killed_run_is_retried_and_gives_the_same_results(tiny, first_sweep, t
     assert not temp_files(out), temp_files(out)
     summary = json.loads((out / "sweep.json").read_text())
     assert (summary["finished"], summary["failed"]) == (2, {})
-    # the same results as the sweep that was not killed: the killed training was done again
-    # from the start, with the same seed
+    # the same results as the sweep that was not killed: a training killed is done again
+    # from the start, with the same seed (a finished one is reused)
+    log = (out / "logs" / f"seed-{killed}.log").read_text()
+    if not in_training:
+        assert "reusing the finished training" in log, log
     for seed in SEEDS:
         assert compare(out / f"seed-{seed}", first_sweep.out / f"seed-{seed}") == [], seed
 
