@@ -72,7 +72,7 @@ class Job:
 
 def parse_seeds(text: str) -> list[int]:
     """``"0-4,10"`` -> ``[0, 1, 2, 3, 4, 10]``: ranges (both ends included) and single seeds."""
-    seeds: list[int] = []
+    seeds: dict[int, None] = {}  # in the order given, each once
     for part in str(text).split(","):
         match = _SEEDS.fullmatch(part.strip())
         if match is None:
@@ -82,8 +82,11 @@ def parse_seeds(text: str) -> list[int]:
         if high < low or high - low >= MAX_JOBS:
             raise SweepError(f"--seeds: {part.strip()}: allowed: a range low-high with low <= "
                              f"high, at most {MAX_JOBS:,} seeds")
-        seeds += [s for s in range(low, high + 1) if s not in seeds]
-    return seeds
+        seeds.update(dict.fromkeys(range(low, high + 1)))
+        if len(seeds) > MAX_JOBS:
+            raise SweepError(f"--seeds: got {shown(text)}, more than {MAX_JOBS:,} seeds; "
+                             f"allowed: at most {MAX_JOBS:,} seeds in all")
+    return list(seeds)
 
 
 def parse_setting(text: str) -> tuple[str, list[Any]]:
@@ -114,13 +117,20 @@ def plan_sweep(manifest_path: Path, seeds: Sequence[int],
     if len(set(paths)) != len(paths):
         raise SweepError(f"--set: a field given twice ({', '.join(paths)}); give its values "
                          "once, comma-separated")
+    if "seed" in paths:
+        raise SweepError("--set seed: the sweep's seeds are --seeds (e.g. --seeds 0-4); "
+                         "allowed: --set of the other fields")
     combinations = list(itertools.product(*(values for _, values in settings)))
     if not seeds or len(combinations) * len(seeds) > MAX_JOBS:
         raise SweepError(f"the sweep has {len(combinations) * len(seeds):,} runs; allowed: "
                          f"1 to {MAX_JOBS:,}")
-    jobs = []
+    jobs, names = [], set()
     for combination in combinations:
         setting = Setting(tuple(zip(paths, combination)))
+        if setting.name in names:
+            raise SweepError(f"--set: {shown(setting.name)} comes twice (values that read "
+                             "alike, e.g. 0.1 and 0.10); give each value once")
+        names.add(setting.name)
         if not _FOLDER.fullmatch(setting.name):
             raise SweepError(f"--set: {shown(setting.name)} names the setting's folder; "
                              "allowed values: numbers, flags, lists and words of letters, "

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from xar_pipeline._files import write_json
-from xar_pipeline.sweep.aggregate import aggregate
+from xar_pipeline.sweep.aggregate import SWEEP_JSON, aggregate
 from xar_pipeline.sweep.plan import Job, SweepError, job_name, plan_sweep
 from xar_pipeline.sweep.tasks import run_tasks
 
@@ -70,7 +70,14 @@ def aggregate_folder(out: Path) -> dict:
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise SweepError(f"{out}: no sweep plan xar wrote ({out / PLAN_FILE}: {exc}); run the "
                          "sweep into it first (xar sweep MANIFEST --seeds ... --out DIR)") from None
-    return aggregate(out, plan_sweep(manifest, seeds, settings, out))
+    jobs = plan_sweep(manifest, seeds, settings, out)
+    try:  # the last sweep's failures, of the runs still unfinished
+        failed = json.loads((out / SWEEP_JSON).read_text(encoding="utf-8"))["failed"]
+    except (OSError, ValueError, KeyError, TypeError):
+        failed = {}
+    unfinished = {job.name for job in jobs if not job.finished()}
+    return aggregate(out, jobs, {name: error for name, error in dict(failed).items()
+                                 if name in unfinished})
 
 
 def run_job(task: dict[str, Any]) -> dict[str, Any]:

@@ -108,11 +108,18 @@ def _start(ray, address: str | None, cpus: int | None) -> None:
         options["num_cpus"] = cpus
     started = time.perf_counter()
     try:
-        ray.init(address=address, **options)
-    except (ConnectionError, RuntimeError, ValueError) as exc:
-        raise XarError(f"--address {address}: cannot join a Ray cluster there "
-                       f"({clipped(' '.join(str(exc).split()), 200)}); start one with ray start "
-                       "--head, or leave --address out for a local Ray") from None
+        # "local": a new Ray of its own, never a cluster named by RAY_ADDRESS or the last one
+        # `ray start` started on this machine (which ray.init() with no address joins)
+        ray.init(address="local" if address is None else address, **options)
+    except (ConnectionError, RuntimeError, ValueError, ray.exceptions.RayError) as exc:
+        reason = clipped(" ".join(str(exc).split()), 200)
+        if address is None:
+            raise XarError(f"cannot start a local Ray ({reason})") from None
+        raise XarError(f"--address {address}: cannot join a Ray cluster there ({reason}); "
+                       "start one with ray start --head, or leave --address out for a local "
+                       "Ray; a cluster with token authentication (Ray's default) needs "
+                       "RAY_AUTH_MODE=token and its token (~/.ray/auth_token or "
+                       "RAY_AUTH_TOKEN) here") from None
     if address is not None and cpus is not None:
         print(f"note: --cpus {cpus} is ignored with --address: the cluster has "
               f"{int(ray.cluster_resources().get('CPU', 0))} CPUs", file=sys.stderr)
