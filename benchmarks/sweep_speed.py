@@ -3,13 +3,14 @@
     .venv/bin/python benchmarks/sweep_speed.py [--manifest experiments/paper.yaml]
         [--seeds 0-4] [--cpus 2] [--out runs/sweep-speed]
 
-The machine's unit (``machine_unit.py``) is measured before, between and after, and each wall
-time is also given in units of the units either side of it: the machine is shared, and a
-ratio of seconds alone moves with its load. First the runs one after another, each ``xar run`` of the manifest with that root seed into a
+First the runs one after another, each ``xar run`` of the manifest with that root seed into a
 fresh folder (as a user would type them); then ``xar sweep MANIFEST --seeds ... --cpus N`` into
 a fresh folder (Ray's start included). Prints both wall times, their ratio, and whether each
 sweep run's results equal its sequential twin's (timings aside: the same seed gives the same
-run wherever it runs). The sweep's folder, with its sweep.html, is kept under ``--out``.
+run wherever it runs). The machine's unit (``machine_unit.py``) is measured before, between
+and after, and each wall time is also given in units of the units either side of it: the
+machine is shared, and a ratio of seconds alone moves with its load. The sweep's folder, with
+its sweep.html, is kept under ``--out``.
 """
 
 from __future__ import annotations
@@ -74,8 +75,9 @@ def main() -> None:
     print(f"machine unit before, between, after: {', '.join(f'{u:.1f} s' for u in units)}")
     print(f"one after another (xar run each): {one_by_one:.0f} s = {sequential_units:.1f} units")
     print(f"xar sweep --cpus {args.cpus}: {swept:.0f} s = {sweep_units:.1f} units")
-    print(f"ratio in seconds: {swept / one_by_one:.2f}; in units: {sweep_units / sequential_units:.2f}"
-          f" (the sweep {sequential_units / sweep_units:.2f}x as fast)")
+    print(f"ratio in seconds: {swept / one_by_one:.2f}; in units: "
+          f"{sweep_units / sequential_units:.2f} (the sweep {sequential_units / sweep_units:.2f}x "
+          "as fast)")
     print(f"results equal to the sequential run's (timings aside): {sum(same)} of {len(same)}")
     print(f"sweep report: {sweep / 'sweep.html'}")
 

@@ -217,9 +217,9 @@ def _sweep(args) -> int:
     from xar_pipeline.sweep.run import aggregate_folder, run_sweep
 
     if args.aggregate is not None:
-        if args.manifest is not None:
-            raise SweepError("--aggregate DIR rebuilds a sweep's figures; give no manifest "
-                             "with it")
+        if args.manifest is not None or args.set or args.out is not None:
+            raise SweepError("--aggregate DIR rebuilds the figures of the runs DIR holds; give "
+                             "no manifest, --set or --out with it")
         summary = aggregate_folder(Path(args.aggregate))
         print(f"wrote {Path(args.aggregate) / 'sweep.html'} ({summary['finished']} of "
               f"{summary['runs']} runs finished)")

@@ -18,8 +18,8 @@ from xar_pipeline.sweep.plan import parse_setting, plan_sweep
 
 from tests.tiny_manifest import write_tiny
 
-GROUPS = ["policy", "training", "important steps", "user model", "simulated Table 1",
-          "seconds"]
+GROUPS = ["policy", "training", "plans", "important steps", "user model",
+          "simulated Table 1", "seconds"]
 
 
 def step(state, action, next_state, important, terminated=False):
@@ -49,11 +49,9 @@ def results(success, greedy, timesteps, plans, users, exact, bounded, train_seco
             scenario["user_model"] = {
                 "correct": user[1], **{m: {"correct": c}
                                        for m, c in zip(("cav", "posterior", "and_search"), user)}}
-    # a scenario of another env (grid-world states of 2 numbers) and one with no scenes:
-    # neither counts for the important steps
-    scenarios.append({"id": "grid", "scenes": [step((1, 1), "up", (1, 2), True, True)]})
+    # a scenario with no scenes (the policy found no plan): not one of the plans
     scenarios.append({"id": "none", "scenes": []})
-    return {"policy": {"success_rate": success, "greedy": {"success_rate": greedy},
+    return {"manifest": {"env": {"id": "keydoor"}}, "policy": {"success_rate": success, "greedy": {"success_rate": greedy},
                        "timesteps": timesteps, "mean_return": 0.5},
             "scenarios": scenarios,
             "evaluation": {"observers": {
@@ -78,14 +76,14 @@ RUN_B = results(0.5, 1.0, 2048, [plan(True, True, False)], [(True, False, False)
 #: what run_metrics must read of each of RUNS_A
 METRICS_A = [
     {"policy": {"held-out success": 0.2, "held-out success, greedy": 0.0},
-     "training": {"steps to stop": 1000},
+     "training": {"steps to stop": 1000}, "plans": {"scenarios with a plan": 2},
      "important steps": {"key step important": 0.5, "door step important": 1.0,
                          "goal step important": 1.0},
      "user model": {"cav": 0.5, "posterior": 1.0, "and_search": 0.0},
      "simulated Table 1": {"exact: wmimp": 1.0, "exact: random": 0.4, "bounded_k1: wmimp": 0.5},
      "seconds": {"train": 1.0, "evaluate": 0.25}},
     {"policy": {"held-out success": 0.9, "held-out success, greedy": 0.0},
-     "training": {"steps to stop": 2000},
+     "training": {"steps to stop": 2000}, "plans": {"scenarios with a plan": 2},
      "important steps": {"key step important": 1.0, "door step important": 0.0,
                          "goal step important": 1.0},
      "user model": {"cav": 1.0, "posterior": 1.0, "and_search": 1.0},
@@ -93,7 +91,7 @@ METRICS_A = [
                            "bounded_k1: wmimp": 0.25},
      "seconds": {"train": 2.0, "evaluate": 0.25}},
     {"policy": {"held-out success": 1.0, "held-out success, greedy": 0.0},
-     "training": {"steps to stop": 9000},
+     "training": {"steps to stop": 9000}, "plans": {"scenarios with a plan": 2},
      "important steps": {"key step important": 0.0, "door step important": 0.5,
                          "goal step important": 1.0},
      "user model": {"cav": 0.0, "posterior": 1.0, "and_search": 0.5},
@@ -123,6 +121,20 @@ def test_run_metrics_of_a_run(index):
 
 def test_run_metrics_leaves_out_what_a_run_does_not_have():
     assert run_metrics({}) == {}
+
+
+def test_only_a_key_door_run_has_important_steps():
+    """Another study's states are not the key/door world's (a MiniGrid LavaGap state has 5
+    numbers too): step_kinds would read them wrongly, so they are left out."""
+    other = {**RUNS_A[0], "manifest": {"env": {"id": "minigrid"}}}
+    found = run_metrics(other)
+    assert "important steps" not in found and "plans" not in found
+    assert found["policy"] == run_metrics(RUNS_A[0])["policy"]
+
+
+def test_a_figure_that_is_not_a_number_is_left_out():
+    found = run_metrics({**RUNS_A[0], "policy": {"success_rate": float("nan")}})
+    assert "policy" not in found
     grid = {"policy": {"success_rate": 1, "greedy": {"success_rate": True}, "timesteps": None},
             "scenarios": [{"id": "g", "scenes": [step((1, 1), "up", (1, 2), True, True)]}],
             "timings": {"train": 2, "note": "not a number"}}

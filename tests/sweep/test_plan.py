@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 from xar_pipeline import __version__
 from xar_pipeline.errors import ManifestError
@@ -300,8 +301,8 @@ def _one_line_error(done: subprocess.CompletedProcess, message: str) -> None:
     (("{tiny}", "--set", "training.ent_cof=0.1"),
      "training.ent_cof: unknown key (did you mean 'ent_coef'?)"),
     (("{tiny}", "--set", "training.ent_coef=abc"), "training.ent_coef: got 'abc'"),
-    (("{tiny}", "--aggregate", "{out}"), "--aggregate DIR rebuilds a sweep's figures; give no "
-     "manifest with it"),
+    (("{tiny}", "--aggregate", "{out}"), "--aggregate DIR rebuilds the figures of the runs DIR "
+     "holds; give no manifest, --set or --out with it"),
     (("{missing}",), "missing.yaml"),
 ])
 def test_cli_refusals_are_one_line_before_ray(tmp_path, args, message):
@@ -326,7 +327,7 @@ def test_cli_aggregate_of_a_folder_that_is_no_sweep(tmp_path):
     # a plan that is not xar's
     (tmp_path / "runs" / "sweep-plan.json").write_text('{"seeds": [0]}')
     done, _ = xar_without_ray(tmp_path, "sweep", "--aggregate", tmp_path / "runs")
-    _one_line_error(done, "no sweep plan xar wrote")
+    _one_line_error(done, "not a sweep plan xar wrote")
 
 
 def test_cli_all_finished_starts_no_ray(tmp_path):
@@ -347,4 +348,38 @@ def test_cli_all_finished_starts_no_ray(tmp_path):
     assert summary["settings"]["default"]["metrics"]["policy"]["held-out success"]["values"] \
         == [0.5, 0.75]
     plan = json.loads((tmp_path / "out" / "sweep-plan.json").read_text())
-    assert plan == {"manifest": str(tiny.resolve()), "seeds": [0, 1], "settings": []}
+    assert plan == {"jobs": [{"name": job.name, "seed": job.seed, "setting": [],
+                              "manifest": job.manifest} for job in jobs]}
+    # the manifest file edited afterwards: --aggregate still reads the runs as swept
+    tiny.write_text(yaml.safe_dump({**yaml.safe_load(tiny.read_text()), "name": "edited"}))
+    done, _ = xar_without_ray(tmp_path, "sweep", "--aggregate", tmp_path / "out")
+    assert done.returncode == 0, done.stderr
+    assert "(2 of 2 runs finished)" in done.stdout
+    # a second sweep of other seeds into the folder adds to its plan: 3 runs, 2 finished
+    third = plan_sweep(write_tiny(tmp_path / "tiny2.yaml"), [2], [], tmp_path / "out")[0]
+    _write_results(third.folder, manifest=third.manifest, xar_version=__version__,
+                   policy={"success_rate": 1.0})
+    done, _ = xar_without_ray(tmp_path, "sweep", tmp_path / "tiny2.yaml", "--seeds", "2",
+                              "--out", tmp_path / "out")
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / "out" / "sweep.json").read_text())
+    assert summary["runs"] == 3 and summary["finished"] == 3
+
+
+def test_cli_two_sweeps_into_one_folder_are_refused(tmp_path):
+    """The folder is locked by the sweep running into it (flock on the folder itself)."""
+    import fcntl
+    import os
+
+    tiny = write_tiny(tmp_path / "tiny.yaml")
+    out = tmp_path / "out"
+    out.mkdir()
+    held = os.open(out, os.O_RDONLY)
+    try:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        done, ray_imported = xar_without_ray(tmp_path, "sweep", tiny, "--seeds", "0",
+                                             "--out", out)
+    finally:
+        os.close(held)
+    _one_line_error(done, "another sweep is running into this folder")
+    assert not ray_imported and list(out.iterdir()) == []

@@ -457,7 +457,6 @@ def egocentric_images(layout: KeyDoorLayout) -> Callable[[State], np.ndarray]:
     return env.observe  # the env's one room: no layout to switch to (and check) per view
 
 
-
 #: the kinds of step of a plan (:func:`step_kinds`): what the explanations should find important
 #: (the key, the door, the goal) and the moves that lead to them
 STEP_KINDS = ("key", "door", "goal", "plain before key", "other")
@@ -482,6 +481,7 @@ def step_kinds(transitions: Sequence) -> list[str]:
         return "plain before key" if t < key_step and tr.action in PLAIN_MOVES else "other"
 
     return [kind(t, tr) for t, tr in enumerate(transitions)]
+
 
 def state_label(state: State) -> str:
     """A short human-readable name of a state, e.g. ``(1,2) east, key 1, door closed``."""

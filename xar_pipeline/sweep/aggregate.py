@@ -6,8 +6,10 @@ have it. The figures, in groups (one plot each):
 
 - **policy**: success on held-out layouts (sampling, as the agent acts) and greedy;
 - **training**: the training steps to the stop rule (or the budget);
+- **plans**: how many of the run's scenarios have a plan to explain (the policy found a way
+  to the goal); the shares of important steps are of these;
 - **important steps**: the share of the scenarios' plans whose key / door / goal step is
-  important (the kinds of :func:`~xar_pipeline.envs.keydoor.step_kinds`);
+  important (the kinds of :func:`~xar_pipeline.envs.keydoor.step_kinds`; key/door runs only);
 - **user model**: the share of scenarios whose user map each method (CAV, posterior,
   AND-search) estimated right;
 - **simulated Table 1**: each simulated observer's question 1 accuracy per condition;
@@ -15,7 +17,7 @@ have it. The figures, in groups (one plot each):
   sweep only).
 
 Every interval is cut to what its figure can be: [0, 1] for a share (every group but the
-training steps and the seconds), at least 0 for the rest.
+training steps, the plans and the seconds), at least 0 for the rest.
 """
 
 from __future__ import annotations
@@ -52,8 +54,10 @@ def run_metrics(results: Mapping[str, Any]) -> dict[str, dict[str, float]]:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             groups.setdefault(group, {})[name] = float(value)
     scenarios = results.get("scenarios") or []
-    plans = [scenario["scenes"] for scenario in scenarios if scenario.get("scenes")
-             and len(scenario["scenes"][0].get("state", ())) == 5]  # key/door states
+    keydoor = (results.get("manifest") or {}).get("env", {}).get("id") == "keydoor"
+    plans = [s["scenes"] for s in scenarios if keydoor and s.get("scenes")]
+    if keydoor:  # the shares below are of these plans
+        groups.setdefault("plans", {})["scenarios with a plan"] = float(len(plans))
     for kind in IMPORTANT_KINDS:
         flags = [_important(plan, kind) for plan in plans]
         flags = [flag for flag in flags if flag is not None]
@@ -73,7 +77,9 @@ def run_metrics(results: Mapping[str, Any]) -> dict[str, dict[str, float]]:
     for stage, seconds in (results.get("timings") or {}).items():
         if isinstance(seconds, (int, float)):
             groups.setdefault("seconds", {})[stage] = float(seconds)
-    return groups
+    finite = {group: {name: value for name, value in figures.items() if math.isfinite(value)}
+              for group, figures in groups.items()}  # a NaN (no episode) is no figure
+    return {group: figures for group, figures in finite.items() if figures}
 
 
 def _important(plan: Sequence[Mapping], kind: str) -> bool | None:
@@ -120,7 +126,7 @@ def _summary(values: Sequence[float], share: bool) -> dict[str, Any]:
     found = mean_interval(values)
     low, high = found.low, found.high
     if low is not None:  # every figure is at least 0 (steps, seconds), a share at most 1
-        low, high = max(0.0, low), min(1.0, high) if share else high
+        low, high = max(0.0, low), (min(1.0, high) if share else high)
     return {"mean": found.mean, "low": low, "high": high, "n": len(values),
             "values": list(values)}
 

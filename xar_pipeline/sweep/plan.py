@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import itertools
 import json
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -120,17 +121,17 @@ def plan_sweep(manifest_path: Path, seeds: Sequence[int],
     if "seed" in paths:
         raise SweepError("--set seed: the sweep's seeds are --seeds (e.g. --seeds 0-4); "
                          "allowed: --set of the other fields")
-    combinations = list(itertools.product(*(values for _, values in settings)))
-    if not seeds or len(combinations) * len(seeds) > MAX_JOBS:
-        raise SweepError(f"the sweep has {len(combinations) * len(seeds):,} runs; allowed: "
-                         f"1 to {MAX_JOBS:,}")
-    jobs, names = [], set()
+    runs = math.prod(len(values) for _, values in settings) * len(seeds)
+    if not 1 <= runs <= MAX_JOBS:  # counted before a combination is built
+        raise SweepError(f"the sweep has {runs:,} runs; allowed: 1 to {MAX_JOBS:,}")
+    combinations = itertools.product(*(values for _, values in settings))
+    jobs, names, manifests = [], set(), {}
     for combination in combinations:
         setting = Setting(tuple(zip(paths, combination)))
-        if setting.name in names:
+        if setting.name.casefold() in names:  # one folder, also where case is ignored
             raise SweepError(f"--set: {shown(setting.name)} comes twice (values that read "
-                             "alike, e.g. 0.1 and 0.10); give each value once")
-        names.add(setting.name)
+                             "alike, e.g. 0.1 and 0.10, or x and X); give each value once")
+        names.add(setting.name.casefold())
         if not _FOLDER.fullmatch(setting.name):
             raise SweepError(f"--set: {shown(setting.name)} names the setting's folder; "
                              "allowed values: numbers, flags, lists and words of letters, "
@@ -141,6 +142,10 @@ def plan_sweep(manifest_path: Path, seeds: Sequence[int],
                 _set_field(data, path, value, manifest_path)
             source = f"{manifest_path} with {setting.name}, seed {seed}"
             manifest = parse_manifest(data, source=source).to_dict()
+            twin = manifests.setdefault(json.dumps(manifest, sort_keys=True), setting.name)
+            if twin != setting.name:  # 0 and 0.0: two folders, one run
+                raise SweepError(f"--set: {setting.name} and {twin} are the same manifest; "
+                                 "give each value once")
             jobs.append(Job(setting, seed, manifest, out / job_name(setting, seed)))
     return jobs
 
@@ -156,7 +161,9 @@ def _set_field(data: dict, path: str, value: Any, source: Path) -> None:
     *sections, name = path.split(".")
     where = data
     for i, section in enumerate(sections):
-        where = where.setdefault(section, {})
+        if where.get(section) is None:  # missing, or written empty (``importance:``)
+            where[section] = {}
+        where = where[section]
         if not isinstance(where, dict):
             raise SweepError(f"--set {path}: {'.'.join(sections[:i + 1])} in {source} is not a "
                              "section; allowed: a field of a section, e.g. training.ent_coef")

@@ -69,6 +69,10 @@ def run_tasks(function: Callable[[Any], Any], items: Sequence[Any], *,
                                f"{outcomes[index].error}", file=sys.stderr)
                 bar.set_postfix(failed=failed)
                 bar.update()
+                if bar.disable:  # no terminal (a batch job's log): a line a run instead
+                    print(f"{len(items) - len(pending)}/{len(items)} done: {label(items[index])}"
+                          f"{' (failed)' if not outcomes[index].ok else ''}", file=sys.stderr,
+                          flush=True)
         return outcomes  # type: ignore[return-value]
     finally:
         if started_here:

@@ -167,6 +167,7 @@ def admin_page(study: Study, rows: Sequence[dict], counts: dict[str, dict[str, i
             + "".join(f"<tr><td>{escape(s)}</td>" + "".join(
                 f"<td>{n}</td>" for n in by_condition.values()) + "</tr>"
                 for s, by_condition in counts.items())
-            + "</table><h2>Participants</h2><table><tr><th>participant</th><th>pages answered</th><th>state</th>"
+            + "</table><h2>Participants</h2><table><tr><th>participant</th>"
+            "<th>pages answered</th><th>state</th>"
             f"<th>last answer</th><th>link</th></tr>{lines}</table>")
     return document(f"Study {study.name}: progress", body)
