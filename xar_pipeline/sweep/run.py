@@ -1,12 +1,14 @@
 """``xar sweep MANIFEST --seeds 0-19 [--set FIELD=V1,V2] --out DIR``: top to bottom.
 
 1. plan the runs: one per seed and combination of ``--set`` values, each a run folder under
-   ``DIR`` (:mod:`~xar_pipeline.sweep.plan`); every manifest is checked before anything runs;
+   ``DIR`` (:mod:`~xar_pipeline.sweep.plan`); every manifest is checked before anything runs,
+   and the folder's plan (``DIR/sweep-plan.json``) gets them beside the runs earlier sweeps
+   put there; the folder is locked against a second sweep;
 2. skip the runs already finished (a sweep started again continues where it stopped);
 3. run the others as Ray tasks (:mod:`~xar_pipeline.sweep.tasks`), each ``xar run`` of its
    manifest into its folder, its log in ``DIR/logs/``; a run that fails is retried once, then
    reported, and the others go on;
-4. aggregate every finished run into ``DIR/sweep.json`` and ``DIR/sweep.html``
+4. aggregate every run of the folder's plan into ``DIR/sweep.json`` and ``DIR/sweep.html``
    (:mod:`~xar_pipeline.sweep.aggregate`).
 
 A run killed half-way (its worker, the machine) leaves what every run folder leaves: files
