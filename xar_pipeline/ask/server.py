@@ -34,7 +34,7 @@ from xar_pipeline.ask import AskError, open_run, question_text
 from xar_pipeline.config import FILE_NAME
 from xar_pipeline.errors import XarError, clipped, shown
 from xar_pipeline.user_study.server import add_study
-from xar_pipeline.user_study.study import Study
+from xar_pipeline.user_study.study import Study, is_study_folder
 
 #: Bodies larger than this are refused before they are parsed: a question is about 300 bytes.
 MAX_BODY_BYTES = 16_384
@@ -141,8 +141,7 @@ def create_app(folders: list[Path]) -> FastAPI:
         raise AskError("no run or study folder given; serve at least one")
     askers, studies = {}, {}
     for folder in folders:
-        opened = (Study(folder) if (Path(folder) / "study.json").is_file()
-                  else open_run(Path(folder)))
+        opened = Study(folder) if is_study_folder(folder) else open_run(Path(folder))
         name = opened.name
         if not re.fullmatch(FILE_NAME["pattern"], name):  # it is part of every URL
             raise AskError(f"{folder}: a folder served is addressed by its name, and {name!r} "
@@ -285,7 +284,7 @@ def serve(folders: list[Path], host: str = "127.0.0.1", port: int = 8000) -> Non
     listening = bound_socket(host, port)
     where, port = f"[{host}]" if ":" in host else host, listening.getsockname()[1]
     url = f"http://{where}:{port}"
-    studies = [Path(f) for f in folders if (Path(f) / "study.json").is_file()]
+    studies = [Path(f) for f in folders if is_study_folder(f)]
     runs = len(folders) - len(studies)
     served = [f"{n} {one if n == 1 else many}" for n, one, many in
               ((runs, "run folder", "run folders"), (len(studies), "study", "studies")) if n]

@@ -44,7 +44,7 @@ from xar_pipeline.run.seeds import derive
 from xar_pipeline.studies.keydoor.results import ScenarioResult
 from xar_pipeline.user_study.design import DESIGNS, schedule
 from xar_pipeline.user_study.questionnaire import DEFAULT_YAML
-from xar_pipeline.user_study.study import SCHEDULE_COLUMNS
+from xar_pipeline.user_study.study import SCHEDULE_COLUMNS, STUDY_FILE, is_study_folder
 
 MEDIA = ("panels", "sentence", "both")
 #: letters and digits no one misreads (no 0/o, 1/l/i): a code is typed from a printed sheet
@@ -70,7 +70,7 @@ def prepare_study(run_dir: str | Path, out: str | Path, participants: int = 24,
         raise StudyError(f"--participants: got {participants}; allowed: 1 to "
                          f"{MAX_PARTICIPANTS:,}")
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        what = "a study" if (out / "study.json").exists() else "not an empty folder"
+        what = "a study" if is_study_folder(out) else "not an empty folder"
         raise StudyError(f"--out {out}: is {what}; a study is prepared into a new folder (an "
                          "existing one may hold answers, which are never written over)")
     chosen = _study_scenarios(run, scenarios)
@@ -114,7 +114,7 @@ def prepare_study(run_dir: str | Path, out: str | Path, participants: int = 24,
 
 def _write_files(building: Path, study: dict, visits) -> None:
     """study.json, the questionnaire, the schedule and the admin token, into ``building``."""
-    write_atomic(building / "study.json", lambda tmp: tmp.write_text(
+    write_atomic(building / STUDY_FILE, lambda tmp: tmp.write_text(
         json.dumps(study, indent=1), encoding="utf-8"))
     write_atomic(building / "questionnaire.yaml",
                  lambda tmp: tmp.write_text(DEFAULT_YAML, encoding="utf-8"))

@@ -44,6 +44,7 @@ from xar_pipeline.user_study.questionnaire import (
 )
 from xar_pipeline.user_study.store import AnswerStore, database_error
 
+STUDY_FILE = "study.json"
 SCHEDULE_COLUMNS = ("participant", "code", "order", "scenario", "condition")
 PARTICIPANT_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 CODE = re.compile(r"[A-Za-z0-9]{4,64}")
@@ -82,6 +83,11 @@ class Step:
         return all((self.visit.scenario, item.id) in answers for item in self.items)
 
 
+def is_study_folder(folder: str | Path) -> bool:
+    """Whether ``folder`` holds a study (``xar serve`` tells studies from runs by it)."""
+    return (Path(folder) / STUDY_FILE).is_file()
+
+
 class Study:
     """The study in ``folder`` (written by ``xar study``), its answers opened or created."""
 
@@ -90,11 +96,11 @@ class Study:
         otherwise a reader's (``xar study export``: the answers must exist, nothing in them
         changes)."""
         self.folder = Path(folder).resolve()
-        if not (self.folder / "study.json").is_file():
-            raise StudyError(f"{folder}: holds no study.json, so no study; prepare one with "
+        if not is_study_folder(self.folder):
+            raise StudyError(f"{folder}: holds no {STUDY_FILE}, so no study; prepare one with "
                              "xar study RUN --out STUDY")
         self.name = self.folder.name
-        data = read_bounded(self.folder / "study.json", MAX_STUDY_BYTES, StudyError,
+        data = read_bounded(self.folder / STUDY_FILE, MAX_STUDY_BYTES, StudyError,
                             "study file", "a study.json xar study wrote")
         try:
             spec = json.loads(data)
@@ -108,7 +114,7 @@ class Study:
         except (ValueError, KeyError, TypeError) as exc:
             missing = [repr(exc)]
         if missing:
-            raise StudyError(f"{self.folder / 'study.json'}: not a study file xar study wrote "
+            raise StudyError(f"{self.folder / STUDY_FILE}: not a study file xar study wrote "
                              f"(missing {missing[0]}); prepare the study again")
         if not (self.folder / "images").is_dir():
             raise StudyError(f"{self.folder}: has no images/ folder (the pictures its pages "
