@@ -125,6 +125,19 @@ class AnswerStore:
         db.executemany("INSERT INTO answers VALUES (?, ?, ?, ?, ?, ?)",
                        [(*answer, now) for answer in answers])
 
+    def by_participant(self) -> dict[str, dict[tuple[str, str], str]]:
+        """Every participant's answers, ``{participant: {(scenario, item): value}}``, as
+        :meth:`answers_of` gives one participant's."""
+        grouped: dict[str, dict[tuple[str, str], str]] = {}
+        for participant, scenario, item, _, value, _ in self.all_answers():
+            grouped.setdefault(participant, {})[scenario, item] = value
+        return grouped
+
+    def last_answered(self) -> dict[str, float]:
+        """When each participant last answered (seconds since the epoch)."""
+        return dict(self._connection().execute(
+            "SELECT participant, MAX(answered_at) FROM answers GROUP BY participant"))
+
     def all_answers(self) -> list[tuple[str, str, str, str, str, float]]:
         """Every answer: participant, scenario, item, condition, value, time."""
         return list(self._connection().execute(

@@ -261,11 +261,7 @@ class Study:
     def progress(self) -> list[dict]:
         """Per participant, in schedule order: pages answered of pages to answer, and when
         they last answered."""
-        by_participant: dict[str, dict] = {}
-        last: dict[str, float] = {}
-        for participant, scenario, item, _, value, at in self.store.all_answers():
-            by_participant.setdefault(participant, {})[scenario, item] = value
-            last[participant] = max(at, last.get(participant, 0.0))
+        by_participant, last = self.store.by_participant(), self.store.last_answered()
         rows = []
         for p in self.participants.values():
             answers = by_participant.get(p.id, {})
@@ -291,9 +287,7 @@ class Study:
         asked or not answered yet. Returns the path, the number of rows and how many of them
         are of a scenario still in progress (some of its pages not answered yet)."""
         ratings = [item.id for item in self.questionnaire.items if item.kind == "rating"]
-        by_participant: dict[str, dict[tuple[str, str], str]] = {}
-        for participant, scenario, item, _, value, _ in self.store.all_answers():
-            by_participant.setdefault(participant, {})[scenario, item] = value
+        by_participant = self.store.by_participant()
         text = io.StringIO()
         writer = csv.writer(text, lineterminator="\n")
         writer.writerow(["participant", "condition", "scenario", "true_map", "q1_answer",
