@@ -22,7 +22,6 @@ training steps, the plans and the seconds), at least 0 for the rest.
 
 from __future__ import annotations
 
-import json
 import math
 from collections import namedtuple
 from pathlib import Path
@@ -99,12 +98,11 @@ def aggregate(out: Path, jobs: Sequence, failures: Mapping[str, str] | None = No
     for job in jobs:
         entry = settings.setdefault(job.setting.name, {
             "setting": dict(job.setting.values), "runs": [], "missing": [], "metrics": {}})
-        results_file = job.folder / "results.json"
-        if not job.finished():
+        results = job.results()
+        if results is None:
             entry["missing"].append(job.name)
             continue
         entry["runs"].append(job.name)
-        results = json.loads(results_file.read_text(encoding="utf-8"))
         for group, figures in run_metrics(results).items():
             for name, value in figures.items():
                 entry["metrics"].setdefault(group, {}).setdefault(name, []).append(value)

@@ -61,14 +61,19 @@ class Job:
     def name(self) -> str:
         return job_name(self.setting, self.seed)
 
-    def finished(self) -> bool:
-        """Whether the folder holds this job's results (same manifest, same xar)."""
+    def results(self) -> dict | None:
+        """The folder's ``results.json`` if it is this job's (same manifest, same xar)."""
         try:
             results = json.loads((self.folder / "results.json").read_text(encoding="utf-8"))
         except (OSError, ValueError):
-            return False
-        return (isinstance(results, dict) and results.get("manifest") == self.manifest
+            return None
+        ours = (isinstance(results, dict) and results.get("manifest") == self.manifest
                 and results.get("xar_version") == __version__)
+        return results if ours else None
+
+    def finished(self) -> bool:
+        """Whether the folder holds this job's results."""
+        return self.results() is not None
 
 
 def parse_seeds(text: str) -> list[int]:
