@@ -62,8 +62,10 @@ def document(title: str, body: str, where: str = "") -> str:
             f'{body}</main></body></html>')
 
 
-def participant_page(study: Study, code: str, step: Step, images: str) -> str:
-    """The page of ``step``: the situation, the robot's explanation, the page's questions."""
+def participant_page(study: Study, code: str, step: Step, base: str) -> str:
+    """The page of ``step``: the situation, the robot's explanation, the page's questions.
+    ``base`` is the study's address; its pictures are at ``base/images/...``, the paths
+    study.json gives them in the folder."""
     scenario = study.scenarios[step.visit.scenario]
     participant = study.participant(code)
     robot = scenario["robot"]
@@ -72,16 +74,16 @@ def participant_page(study: Study, code: str, step: Step, images: str) -> str:
     shown = ""
     if study.medium in ("panels", "both"):
         shown += '<div class="panels">' + "".join(
-            f'<img src="{images}/{escape(path.removeprefix("images/"))}" alt="panel {n}">'
+            f'<img src="{base}/{escape(path)}" alt="panel {n}">'
             for n, path in enumerate(explanation["panels"], start=1)) + "</div>"
     if study.medium in ("sentence", "both"):
         shown += f'<blockquote class="sentence">{escape(explanation["text"])}</blockquote>'
-    questions = "".join(_item_html(study, item, step, images) for item in step.items)
+    questions = "".join(_item_html(study, item, step, base) for item in step.items)
     page = study.questionnaire.pages[step.page]
     body = f"""
 <h2>The situation</h2>
 <div class="situation">
-  <img src="{images}/{escape(scenario["situation"].removeprefix("images/"))}"
+  <img src="{base}/{escape(scenario["situation"])}"
        alt="the room as you know it, with the robot">
   <div><p>This is the room as you know it. The robot is the red triangle; it points the way
   the robot faces. Its next action: <strong>{escape(robot["next_action"])}</strong>.</p>
@@ -104,12 +106,12 @@ def participant_page(study: Study, code: str, step: Step, images: str) -> str:
     return document("A robot explains itself", body, where)
 
 
-def _item_html(study: Study, item: Item, step: Step, images: str) -> str:
+def _item_html(study: Study, item: Item, step: Step, base: str) -> str:
     name = escape(item.id)
     if item.kind == "map":
         maps = study.scenarios[step.visit.scenario]["maps"]
         options = "".join(
-            f'<label><img src="{images}/{escape(m["image"].removeprefix("images/"))}" '
+            f'<label><img src="{base}/{escape(m["image"])}" '
             f'alt="map {LETTERS[i]}"><span><input type="radio" name="{name}" '
             f'value="{escape(m["id"])}" required> map {LETTERS[i]}</span></label>'
             for i, m in enumerate(maps))

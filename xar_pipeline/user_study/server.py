@@ -41,7 +41,6 @@ FINISHED = "You have answered every question of this study. Thank you for taking
 def add_study(app: FastAPI, study: Study) -> str:
     """Add ``study``'s routes to ``app``; returns their base path, ``/studies/NAME``."""
     base = f"/studies/{quote(study.name)}"
-    images = f"{base}/images"
 
     def refused(exc: Refused, code: str | None = None) -> HTMLResponse:
         """The refusal's page; for a participant's own code, with the way back to their page."""
@@ -57,7 +56,7 @@ def add_study(app: FastAPI, study: Study) -> str:
             return refused(exc)
         if step is None:
             return HTMLResponse(finished_page(FINISHED), status_code=410)
-        return HTMLResponse(participant_page(study, code, step, images))
+        return HTMLResponse(participant_page(study, code, step, base))
 
     @app.post(f"{base}/p/{{code}}")
     async def answer(code: str, request: Request):
@@ -95,5 +94,5 @@ def add_study(app: FastAPI, study: Study) -> str:
                                         "admin_token in the study folder): ?token=..."))
         return HTMLResponse(admin_page(study, study.progress(), study.seen_counts(), base))
 
-    app.mount(images, StaticFiles(directory=study.folder / "images"), name=f"study-{study.name}")
+    app.mount(f"{base}/images", StaticFiles(directory=study.folder / "images"), name=f"study-{study.name}")
     return base
