@@ -1,11 +1,13 @@
-# make demo: set up .venv and run the paper's study (experiments/paper.yaml).  make test: set up .venv
-# (and the system chromium the browser test drives) and run the tests.
+# make demo: set up .venv and run the paper's study (experiments/paper.yaml).  make check: set up
+# .venv, lint (ruff) and run the fast tests (those not marked slow: under a unit).  make test: set
+# up .venv (and the system chromium the browser tests drive), lint and run every test (what CI
+# runs, through .ci/run).
 PYTHON ?= python3.11
 VENV ?= .venv
 BIN := $(VENV)/bin
 KARATECLUB := karateclub==1.3.3
 
-.PHONY: demo test setup chromium clean
+.PHONY: demo check test lint setup chromium clean
 
 setup: $(VENV)/.installed
 
@@ -32,7 +34,16 @@ chromium:
 demo: setup
 	$(BIN)/xar run experiments/paper.yaml --out runs/paper
 
-test: setup chromium
+# The linted folders; the rules are pyproject.toml's [tool.ruff].
+LINTED := xar_pipeline tests benchmarks docs
+
+lint: setup
+	$(BIN)/ruff check $(LINTED)
+
+check: setup lint
+	$(BIN)/python -m pytest -q -m "not slow"
+
+test: setup chromium lint
 	$(BIN)/python -m pytest -q
 
 clean:

@@ -29,8 +29,8 @@ from xar_pipeline.importance.ate import (
 )
 from xar_pipeline.importance.concepts import shap_importance
 from xar_pipeline.run import parse_manifest
+from xar_pipeline.run.registry import world_of
 from xar_pipeline.run.training import load_policy
-from xar_pipeline.studies.keydoor.views import scenario_rewards
 from xar_pipeline.world_model import enumerate_world_model
 
 
@@ -42,14 +42,15 @@ def main() -> None:
     torch.set_num_threads(1)
     run = Path(args.run)
     manifest = parse_manifest(json.loads((run / "results.json").read_text())["manifest"])
-    agent = load_policy(manifest, run / "policy.zip")
-    layout = manifest.layout(manifest.scenarios[0])
-    room = layout.room
+    world = world_of(manifest)
+    agent = load_policy(world, run / "policy.zip")
+    layout = world.scenario_layout(manifest.scenarios[0])
+    room = world.room(layout)
     view, dynamics = KeyDoorView(room), KeyDoorDynamics(room)
     world_model = enumerate_world_model(dynamics)
-    rewards = scenario_rewards(manifest.make_env([room]))
-    start = layout.start_states()[0]
-    steps = plan(lambda: manifest.make_env([room]), agent, start, seed=0)
+    rewards = world.rewards(room)
+    start = world.start_state(layout)
+    steps = plan(lambda: world.make_env([room]), agent, start, seed=0)
     config = manifest.importance
     scenes = explain_plan(steps, agent, view, world_model, ACTION_NAMES, rewards,
                           type(config)(**{**config.__dict__, "monte_carlo_rollouts": 0}), 0)
@@ -72,7 +73,7 @@ def main() -> None:
     for n in args.rollouts:
         started = time.perf_counter()
         errors, widths = [], []
-        make = lambda n: manifest.make_rollouts([room], n)  # noqa: E731
+        make = lambda n: world.make_rollouts([room], n)  # noqa: E731
         allowed = monte_carlo_expected_reward(make, agent, dynamics, start, 1, n, 1)
         for concept, value in zip(concepts, exact):
             blocked = monte_carlo_expected_reward(make, agent, dynamics, start, 1, n, 2,

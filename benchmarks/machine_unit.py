@@ -7,7 +7,7 @@ holds from a laptop to a loaded CI runner within a few percent. Other benchmarks
 :func:`unit_seconds`; run alone it prints the unit and, given a command, its time in units:
 
     .venv/bin/python benchmarks/machine_unit.py
-    .venv/bin/python benchmarks/machine_unit.py -- .venv/bin/xar run experiments/cruz_gridworld.yaml --out /tmp/cruz
+    .venv/bin/python benchmarks/machine_unit.py -- .venv/bin/xar run experiments/gridworld.yaml --out /tmp/gridworld
 """
 
 from __future__ import annotations

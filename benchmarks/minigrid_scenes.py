@@ -23,10 +23,9 @@ from pathlib import Path
 import torch
 
 from xar_pipeline.run import parse_manifest
+from xar_pipeline.run.registry import world_of
 from xar_pipeline.run.training import load_policy
-from xar_pipeline.studies.minigrid.run import egocentric_view, scenario_room, scenario_scenes
-from xar_pipeline.studies.minigrid.manifest import ScenarioConfig
-from xar_pipeline.world_model import enumerate_world_model
+from xar_pipeline.scenario.pipeline import scenario_scenes
 
 KINDS = ("key", "door", "goal")
 
@@ -51,14 +50,14 @@ def main() -> None:
     torch.set_num_threads(1)
     manifest = parse_manifest(json.loads((args.run / "results.json").read_text())["manifest"])
     manifest = replace(manifest, importance=replace(manifest.importance, monte_carlo_rollouts=0))
-    agent = load_policy(manifest, args.run / "policy.zip")
-    seeds = [layout.env_seed for layout in manifest.held_out_layouts()][:args.seeds]
+    world = world_of(manifest)
+    agent = load_policy(world, args.run / "policy.zip")
+    layouts = world.split(manifest.seed)[1][:args.seeds]  # the held-out env seeds
     important, names, plans, started = Counter(), {k: Counter() for k in KINDS}, 0, time.time()
     all_three = 0
-    for i, env_seed in enumerate(seeds):
-        room = scenario_room(manifest, ScenarioConfig(f"seed-{env_seed}", env_seed))
-        ideal = enumerate_world_model(room, max_states=manifest.world_model.max_states)
-        scenes = scenario_scenes(manifest, agent, room, egocentric_view(room), ideal, i, print)
+    for i, layout in enumerate(layouts):
+        ideal = world.ideal_world_model(world.room(layout))
+        scenes = scenario_scenes(world, manifest.importance, agent, layout, ideal, i, print)
         if not scenes:
             continue
         plans += 1
@@ -68,7 +67,7 @@ def main() -> None:
             important[kind] += scene.important
         all_three += all(kind in found and found[kind].important for kind in KINDS)
     print(f"{manifest.env.name}, policy of {args.run}: {plans} plans to the goal from "
-          f"{len(seeds)} held-out env seeds ({time.time() - started:.0f} s)")
+          f"{len(layouts)} held-out env seeds ({time.time() - started:.0f} s)")
     for kind in KINDS:
         print(f"  {kind:5s} scene important in {important[kind]}/{plans} plans "
               f"({important[kind] / max(plans, 1):.0%}); named {dict(names[kind])}")

@@ -22,7 +22,7 @@ from machine_unit import unit_seconds
 from xar_pipeline.agents import PPOAgent, RecordedVecEnv
 from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
 from xar_pipeline.run import load_manifest
-from xar_pipeline.studies.keydoor.training import split_layouts
+from xar_pipeline.run.registry import world_of
 
 #: (label, env kind, PPO settings, torch threads); the first is xar's before issue 16
 SETTINGS = [
@@ -39,11 +39,11 @@ SETTINGS = [
 ]
 
 
-def steps_per_second(manifest, layouts, kind: str, settings: dict, threads: int,
+def steps_per_second(manifest, world, layouts, kind: str, settings: dict, threads: int,
                      steps: int) -> float:
     cfg = dataclasses.replace(manifest.training, **settings)
     if kind == "dummy":
-        vec = RecordedVecEnv(lambda: manifest.make_env(layouts), cfg.n_envs)
+        vec = RecordedVecEnv(lambda: world.make_env(layouts), cfg.n_envs)
     else:
         vec = KeyDoorVecEnv(layouts, cfg.n_envs, manifest.env.observation)
     vec.seed(0)
@@ -62,12 +62,11 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=100_000)
     args = parser.parse_args()
     manifest = load_manifest(args.manifest)
-    rooms = {manifest.layout(s).room.layout_id: manifest.layout(s).room
-             for s in manifest.scenarios}
-    layouts, _ = split_layouts(manifest, rooms, manifest.seed)
+    world = world_of(manifest)
+    layouts, _ = world.split(manifest.seed)
     first = None
     for label, kind, settings, threads in SETTINGS:
-        rate = steps_per_second(manifest, layouts, kind, settings, threads, args.steps)
+        rate = steps_per_second(manifest, world, layouts, kind, settings, threads, args.steps)
         first = first or rate
         print(f"{label:<52} {rate:8.0f} steps/s  x{rate / first:.2f}", flush=True)
     unit = unit_seconds()

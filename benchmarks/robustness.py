@@ -66,11 +66,10 @@ from xar_pipeline.envs.keydoor import (
 )
 from xar_pipeline.importance import ImportanceConfig, explain_plan
 from xar_pipeline.run import load_manifest
+from xar_pipeline.run.registry import world_of
 from xar_pipeline.run.seeds import Seeds
-from xar_pipeline.studies.keydoor.run import SEEDS
 from xar_pipeline.run.training import TRAINING_MARKER, trained_agent
-from xar_pipeline.studies.keydoor.training import split_layouts
-from xar_pipeline.studies.keydoor.views import scenario_rewards
+from xar_pipeline.studies.keydoor.run import SEEDS
 from xar_pipeline.sweep.tasks import add_ray_options, map_seeds
 from xar_pipeline.user_model import (
     FAMILIES,
@@ -103,11 +102,10 @@ def seed_manifest(seed: int):
     return dataclasses.replace(load_manifest(MANIFEST), seed=seed)
 
 
-def layout_split(manifest) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
+def layout_split(world, manifest) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
     """The seed's own training and held-out layouts, as ``xar run`` splits them (the scenario
     rooms always trained on)."""
-    rooms = (manifest.layout(s).room for s in manifest.scenarios)
-    return split_layouts(manifest, {room.layout_id: room for room in rooms}, manifest.seed)
+    return world.split(manifest.seed)
 
 
 def training_summary(folder: Path) -> dict:
@@ -127,7 +125,8 @@ def manifest_layout_ids(folder: Path = MANIFEST.parent) -> set[str]:
         for scenario in getattr(manifest, "scenarios", ()):
             if not hasattr(scenario, "layout"):
                 continue  # another kind of study
-            ids.add(manifest.layout(scenario).room.layout_id)
+            world = world_of(manifest)
+            ids.add(world.room(world.scenario_layout(scenario)).layout_id)
             user = getattr(scenario, "user_model", None)
             if user is not None:
                 true = user.true_layout
@@ -175,16 +174,16 @@ def scene_measures(scene) -> dict[str, float]:
     return {name: float(getattr(scene, attribute)) for name, attribute in MEASURES.items()}
 
 
-def explain_room(manifest, agent, room: KeyDoorLayout, n_queries: int, config: ImportanceConfig,
+def explain_room(world, agent, room: KeyDoorLayout, n_queries: int, config: ImportanceConfig,
                  rng: np.random.Generator) -> tuple[list[PlanRecord], list[tuple]]:
     """The explained plans from ``n_queries`` random start states of ``room``, and the starts
     from which the policy found no way to the goal."""
     def make_room_env():
-        return manifest.make_env([room])
+        return world.make_env([room])
 
     starts = room.start_states()
     world_model = enumerate_world_model(KeyDoorDynamics(room))
-    rewards = scenario_rewards(make_room_env())
+    rewards = world.rewards(room)
     records, failed = [], []
     for i in rng.permutation(len(starts))[:n_queries]:
         start = starts[i]
@@ -379,18 +378,19 @@ class SeedResult:
 def run_seed(seed: int, args, excluded: set[str], config: ImportanceConfig, log) -> SeedResult:
     started = time.perf_counter()
     manifest = seed_manifest(seed)
-    train_layouts, held_out = layout_split(manifest)
+    world = world_of(manifest)
+    train_layouts, held_out = layout_split(world, manifest)
     folder = args.cache / f"seed-{seed}"
     folder.mkdir(parents=True, exist_ok=True)
     if not (folder / TRAINING_MARKER).is_file():
         log(f"seed {seed}: training into {folder} (a few minutes)")
-    agent, _, _ = trained_agent(manifest, train_layouts, folder, Seeds(seed, SEEDS), log)
+    agent, _, _ = trained_agent(world, manifest, train_layouts, folder, Seeds(seed, SEEDS), log)
     rooms = draw_rooms(held_out, excluded, args.rooms, seed)
     result = SeedResult(seed, len(held_out), len(rooms), training_summary(folder))
     result.seconds["training (or loading)"] = time.perf_counter() - started
     started = time.perf_counter()
     for i, room in enumerate(rooms):
-        records, failed = explain_room(manifest, agent, room, args.queries, config,
+        records, failed = explain_room(world, agent, room, args.queries, config,
                                        room_rng(seed, i, "importance"))
         result.plans += records
         result.failed += [(room.layout_id, start) for start in failed]

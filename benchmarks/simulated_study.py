@@ -16,10 +16,9 @@ from pathlib import Path
 
 from xar_pipeline.evaluation import EvaluationConfig, evaluate_explanations
 from xar_pipeline.evaluation.analyze import text_table
-from xar_pipeline.evaluation.keydoor import study_scenario
 from xar_pipeline.evaluation.tables import table_1_rows, table_4_rows
-from xar_pipeline.studies.keydoor.results import ScenarioResult
-from xar_pipeline.studies.keydoor.views import model_view
+from xar_pipeline.run.registry import parse_manifest, world_of
+from xar_pipeline.scenario.results import ScenarioResult
 from xar_pipeline.world_model import load_world_model
 
 
@@ -31,13 +30,16 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     results = json.loads((args.run / "results.json").read_text())
+    # the run's world, from the manifest it ran (the policy it explained is its policy.zip)
+    manifest = {k: v for k, v in results["manifest"].items() if k != "policy"}
+    world = world_of(parse_manifest(manifest, source=str(args.run / "results.json")))
     scenarios = []
-    for entry in map(ScenarioResult.from_dict, results["scenarios"]):
+    for entry in (ScenarioResult.from_dict(s, world) for s in results["scenarios"]):
         if not entry.conditions or len(scenarios) == 6:  # the paper's six scenarios
             continue
-        learned = load_world_model(args.run / results["world_models"][entry.room.layout_id]
+        learned = load_world_model(args.run / results["world_models"][entry.room_id]
                                    ["learned"]["path"])
-        scenario = study_scenario(entry, model_view(learned, entry.room))
+        scenario = world.observer_scenario(entry, learned)
         if scenario is not None:
             scenarios.append(scenario)
     config = EvaluationConfig(n_observers=args.observers,

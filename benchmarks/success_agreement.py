@@ -7,7 +7,7 @@ tried at least once. No figures are drawn: only the study's training and estimat
 (``train`` and ``success``, the grid-world study's public stages: with its seeds, so each
 seed's row is what ``xar run`` reports for it).
 
-Run: ``.venv/bin/python benchmarks/success_agreement.py [experiments/cruz_gridworld.yaml]
+Run: ``.venv/bin/python benchmarks/success_agreement.py [experiments/gridworld.yaml]
 [--seeds 10]`` (a few seconds per seed).
 """
 
@@ -24,7 +24,7 @@ from xar_pipeline.studies.gridworld.run import success, train
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("manifest", nargs="?", default="experiments/cruz_gridworld.yaml")
+    parser.add_argument("manifest", nargs="?", default="experiments/gridworld.yaml")
     parser.add_argument("--seeds", type=int, default=10)
     args = parser.parse_args()
     base = load_manifest(args.manifest)

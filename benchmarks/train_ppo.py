@@ -20,7 +20,7 @@ import yaml
 
 from xar_pipeline.agents import PPOAgent, evaluate_policy
 from xar_pipeline.run import load_manifest
-from xar_pipeline.studies.keydoor.training import split_layouts
+from xar_pipeline.run.registry import world_of
 
 TARGET = 0.95
 MODES = {"sampling": False, "greedy": True}  # mode -> evaluate_policy's deterministic
@@ -40,6 +40,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     manifest = load_manifest(args.manifest)
+    world = world_of(manifest)
     cfg = manifest.training
     if args.set:
         changes = {k: yaml.safe_load(v) for k, v in (item.split("=", 1) for item in args.set)}
@@ -47,10 +48,8 @@ def main() -> None:
                                           for k, v in changes.items()})
         print(f"settings: {changes}")
     for seed in args.seeds:
-        rooms = {manifest.layout(s).room.layout_id: manifest.layout(s).room
-                 for s in manifest.scenarios}
-        train_layouts, held_out = split_layouts(manifest, rooms, seed)
-        vec = manifest.make_vec_env(train_layouts, cfg.n_envs)
+        train_layouts, held_out = world.split(seed)
+        vec = world.make_vec_env(train_layouts, cfg.n_envs)
         vec.seed(seed)
         agent = PPOAgent.create(vec, cfg, seed)
         curve, reached, paused = [], {}, 0.0
@@ -63,7 +62,7 @@ def main() -> None:
             pause_started = time.perf_counter()
             point = []
             for mode, deterministic in MODES.items():
-                success = evaluate_policy(agent, lambda n: manifest.make_rollouts(held_out, n),
+                success = evaluate_policy(agent, lambda n: world.make_rollouts(held_out, n),
                                           held_out,
                                           args.episodes, seed, deterministic).success_rate
                 point.append(f"{success:.2f}")

@@ -14,7 +14,7 @@ Prints one table row per family, room and k.
 """
 
 import argparse
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -41,7 +41,7 @@ def accuracies(room: KeyDoorLayout, family: str, max_queries: int, draws: int,
     pools = [discriminating_queries(c, room) for c in candidates]
     sizes = np.array([len(pool) for pool in pools])
 
-    @lru_cache(maxsize=None)
+    @cache
     def judged(query):
         labels = query_labels(candidates, query)
         return labels, concept_activation_vector(embeddings, labels)

@@ -7,6 +7,19 @@ from tests.tiny_manifest import write_tiny
 
 from xar_pipeline.envs.keydoor import KeyDoorLayout
 
+#: Shared fixtures that train an agent or drive a browser: every test that uses one, directly
+#: or through another fixture (``served_run``, ``study``, ``client``, ...), is marked slow
+#: (``make check`` leaves it out) without a mark of its own. A test module's own training
+#: fixture is not in here: mark the tests that use it (see the README's Tests section).
+SLOW_FIXTURES = frozenset({"tiny_run", "grid_run", "chromium"})
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m "not slow" deselects
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
 
 @pytest.fixture
 def tiny_layout() -> KeyDoorLayout:

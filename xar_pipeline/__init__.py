@@ -5,25 +5,24 @@ Stages, each a subpackage: ``world_model`` (learned and ideal state-transition g
 MiniGrid env.
 """
 
-__version__ = "0.1.0"
-
+from xar_pipeline._version import __version__
 from xar_pipeline.errors import LayoutError, ManifestError, QueryError, RunFolderError, XarError
 from xar_pipeline.types import EvaluationResult, Policy, State, Transition, WorldModel
 
 
-def run_experiment(manifest, out_dir, log=print, force=False):
-    """Run ``manifest`` into the run folder ``out_dir``; see :mod:`xar_pipeline.run`."""
-    from xar_pipeline.run import run_experiment as run  # torch loads only when a run starts
+def __getattr__(name: str):
+    """:func:`run_experiment` and :func:`explain`, handed on when first used: importing xar
+    loads neither a study nor torch."""
+    if name == "run_experiment":
+        from xar_pipeline.run import run_experiment  # see :mod:`xar_pipeline.run`
 
-    return run(manifest, out_dir, log, force=force)
+        return run_experiment
+    if name == "explain":
+        # an SB3 agent acting in a MiniGrid env, explained into a run folder
+        from xar_pipeline.studies.minigrid.explain import explain
 
-
-def explain(model, env_id, out_dir, **options):
-    """Explain an SB3 agent acting in a MiniGrid env into the run folder ``out_dir``; see
-    :func:`xar_pipeline.studies.minigrid.explain.explain`."""
-    from xar_pipeline.studies.minigrid.explain import explain as run  # torch loads at the run
-
-    return run(model, env_id, out_dir, **options)
+        return explain
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = [

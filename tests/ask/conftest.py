@@ -23,7 +23,7 @@ def served_run(tiny_run, tmp_path_factory) -> Path:
 def grid_run(tmp_path_factory) -> Path:
     """A finished tiny grid-world run: a study whose states are cells named in text (asking
     it writes nothing)."""
-    from tests.test_cli_gridworld import TINY as GRID, write
+    from tests.studies.gridworld.test_xar_run import TINY as GRID, write
 
     root = tmp_path_factory.mktemp("ask-grid")
     run_experiment(load_manifest(write(root / "grid.yaml", GRID)), root / "grid",

@@ -13,10 +13,13 @@ from xar_pipeline.envs.keydoor import KeyDoorLayout
 from xar_pipeline.errors import XarError
 from xar_pipeline.present.conditions import CONDITIONS
 from xar_pipeline.run import load_manifest, run_experiment
+from xar_pipeline.studies.keydoor.world import KeyDoorWorld
 
 from tests.cli import xar
 
 ROOM = KeyDoorLayout(5, ((1, 1),), (2, 2))  # the tiny manifest's scenario room
+#: the key/door world, for what the questions are read with (no manifest needed for that)
+WORLD = KeyDoorWorld(None)
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 
 
@@ -37,12 +40,12 @@ def run_copy(tiny_run, tmp_path):
      (1, 2, 0, 1, 1), "open", "pickup"),
 ])
 def test_questions_are_read_with_what_the_user_expected(text, kind, state, action, rather):
-    question = parse_question(text, ROOM)
+    question = parse_question(text, ROOM, WORLD)
     assert (question.kind, question.state, question.action, question.rather_than) == (
         kind, state, action, rather)
     expected = {"why_not": action, "why": rather}[kind]
     assert (question.expected.action if question.expected else None) == expected
-    assert parse_question(question.text, ROOM) == question  # its text reads back
+    assert parse_question(question.text, ROOM, WORLD) == question  # its text reads back
 
 
 @pytest.mark.parametrize("text, says", [
@@ -59,17 +62,21 @@ def test_questions_are_read_with_what_the_user_expected(text, kind, state, actio
 ])
 def test_bad_questions_get_one_line_naming_what_is_wrong(text, says):
     with pytest.raises(AskError, match=says) as caught:
-        parse_question(text, ROOM)
+        parse_question(text, ROOM, WORLD)
     assert "\n" not in str(caught.value)
 
 
 def test_question_text_from_the_page_s_controls():
-    assert question_text("why_not", "left", 2, 3, "east", key=True, door_open=True) == (
+    def text(kind, action, x, y, direction, key=False, door_open=False, rather_than=None):
+        where = WORLD.form_words(ROOM, x, y, direction, key, door_open)
+        return question_text(kind, action, where, rather_than)
+
+    assert text("why_not", "left", 2, 3, "east", key=True, door_open=True) == (
         "why not left at (2,3) facing east with the key, door open?")
-    assert question_text("why", "right", 1, 2, "north", rather_than="forward") == (
+    assert text("why", "right", 1, 2, "north", rather_than="forward") == (
         "why right rather than forward at (1,2) facing north?")
     with pytest.raises(AskError, match="kind"):
-        question_text("how", "left", 1, 2, "east")
+        text("how", "left", 1, 2, "east")
 
 
 # -- asking a key/door run -----------------------------------------------------------------
@@ -86,7 +93,8 @@ def test_an_answer_has_every_condition_its_panels_and_the_user_s_map(run_copy):
     for found in first.conditions.values():
         assert all((run_copy / p).is_file() and (run_copy / p).stat().st_size > 0
                    for p in found["panels"])
-    assert first.user_model["queries"] == [{"state": [1, 2, 3, 0, 0], "action": "left"}]
+    assert first.user_model["queries"] == [{"state": [1, 2, 3, 0, 0], "action": "left",
+                                            "words": "at (1,2) facing north"}]
     second = asker.ask("why right rather than pickup at (1,2) facing north?", session="s",
                        condition="all")
     assert second.number == 2 and second.condition == "all"
@@ -167,7 +175,7 @@ def test_the_grid_world_answers_with_its_probabilities_of_success(grid_run):
 
 
 def test_the_pet_robot_answers_with_its_survival_reasons(tmp_path):
-    manifest = load_manifest(EXPERIMENTS / "aibo_survival.yaml")
+    manifest = load_manifest(EXPERIMENTS / "petrobot_survival.yaml")
     manifest = dataclasses.replace(manifest, agent=dataclasses.replace(
         manifest.agent, episodes=300, eval_episodes=3))
     run_experiment(manifest, tmp_path / "out", log=lambda m: None)
@@ -217,11 +225,14 @@ def test_a_damaged_session_is_one_line_and_stays_as_it_was(run_copy, content):
 
 
 def test_the_direct_answer_says_why_an_action_would_change_nothing():
-    from xar_pipeline.ask.keydoor import _direct
     from xar_pipeline.ask.questions import Question
+    from xar_pipeline.ask.scenario import ScenarioAsker
+
+    asker = ScenarioAsker.__new__(ScenarioAsker)  # the direct answer needs only the world
+    asker.world = WORLD
 
     def direct(kind, state, asked, first):
-        return _direct(ROOM, Question(kind, state, asked), first)
+        return asker._direct(ROOM, Question(kind, state, asked), first)
 
     assert direct("why_not", (1, 2, 3, 0, 0), "forward", "pickup") == (
         "I would pick up the key there, not go forward: the key ahead is in the way.")

@@ -70,8 +70,8 @@ def test_a_question_by_the_page_s_fields(client):
     body = {"kind": "why_not", "action": "right", "state": GOOD_STATE, "session": "page",
             "condition": "imp"}
     answer = assert_answer(client.post("/api/ask", json=body), client)
-    assert answer["question"] == question_text("why_not", "right", 3, 1, "south", key=True,
-                                               door_open=True)
+    assert answer["question"] == question_text("why_not", "right",
+                                               "at (3,1) facing south with the key, door open")
     assert answer["session"] == "page" and answer["sentence"] == answer["conditions"]["imp"][
         "text"]
     assert answer["user_model"] is not None  # a why-not says what the user expected

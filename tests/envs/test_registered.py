@@ -19,7 +19,7 @@ from xar_pipeline.envs import (
     GRIDWORLD_STOCHASTIC_ID,
     KEYDOOR_ID,
 )
-from xar_pipeline.envs.aibo import Preferences, SimulatedUser, Survival
+from xar_pipeline.envs.petrobot import Preferences, SimulatedUser, Survival
 from xar_pipeline.envs.gridworld import GridWorld
 from xar_pipeline.envs.keydoor import all_layouts
 
@@ -79,7 +79,7 @@ def test_keydoor_defaults_are_the_papers_room():
 
 
 def test_gridworld_defaults_are_the_talks_two_tasks():
-    env = manifest("cruz_gridworld.yaml")["env"]
+    env = manifest("gridworld.yaml")["env"]
     talk = GridWorld(env["width"], env["height"], tuple(env["start"]), tuple(env["goal"]),
                      tuple(map(tuple, env["aversive"])), (), 0.0, env["off_grid"],
                      env["rewards"]["goal"], env["rewards"]["fail"], env["rewards"]["step"])
@@ -92,7 +92,7 @@ def test_gridworld_defaults_are_the_talks_two_tasks():
 
 
 def test_survival_defaults_are_the_papers():
-    env = manifest("aibo_survival.yaml")["env"]
+    env = manifest("petrobot_survival.yaml")["env"]
     robot = gymnasium.make(AIBO_SURVIVAL_ID).unwrapped
     assert robot.mdp == Survival(tuple(env["play_drain"]), tuple(env["charger_drain"]),
                                  float(env["play_reward"]))
@@ -100,7 +100,7 @@ def test_survival_defaults_are_the_papers():
 
 
 def test_preference_defaults_are_the_studys_first_user_and_session():
-    study = manifest("aibo_preferences.yaml")
+    study = manifest("petrobot_preferences.yaml")
     user = study["users"][0]
     robot = gymnasium.make(AIBO_PREFERENCES_ID).unwrapped
     assert robot.mdp == Preferences(SimulatedUser(user["name"], tuple(user["favourite"])))

@@ -8,8 +8,8 @@ from xar_pipeline.present import explain_scenario
 from xar_pipeline.envs.keydoor import KeyDoorLayout
 from xar_pipeline.present.report import render
 from xar_pipeline.present.verbal import NO_PLAN, NOTHING_TO_SHOW
-from xar_pipeline.studies.keydoor.report import scenario_sections
-from xar_pipeline.studies.keydoor.results import (
+from xar_pipeline.scenario.report import scenario_sections
+from xar_pipeline.scenario.results import (
     ConditionResult,
     MapEstimate,
     ScenarioResult,
@@ -78,7 +78,7 @@ def test_the_report_shows_the_sentence_of_a_condition_without_panels(tmp_path):
                                      tuple(str(p.relative_to(tmp_path)) for p in panels), ())
                   for c, (text, _, panels, choice) in explanations.items()}
     assert conditions["compwm"].panels == () and conditions["imp"].panels
-    page = render("t", scenario_sections(ScenarioResult("s", AGENT_ROOM, (), {}, "start.png",
+    page = render("t", scenario_sections(ScenarioResult("s", AGENT_ROOM, AGENT_ROOM.layout_id, (), {}, "start.png",
                                                         conditions=conditions), tmp_path))
     compwm = page.split("compwm: first scene that differs")[1].split("<h3>")[0]
     assert SAME_MAP.replace("'", "&#x27;") in compwm
@@ -92,7 +92,7 @@ def test_the_user_model_table_names_the_estimate_used(tmp_path):
     user = UserModelResult(b, "posterior", "key", 3, (), {
         "cav": MapEstimate(a, False), "posterior": MapEstimate(b, True),
         "and_search": MapEstimate(None, False)})
-    page = render("t", scenario_sections(ScenarioResult("s", AGENT_ROOM, (), {}, "start.png",
+    page = render("t", scenario_sections(ScenarioResult("s", AGENT_ROOM, AGENT_ROOM.layout_id, (), {}, "start.png",
                                                         user_model=user), tmp_path))
     rows = [r.split("</tr>")[0] for r in page.split("<tr>")[2:]]
     assert len(rows) == 4

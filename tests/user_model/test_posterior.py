@@ -10,7 +10,8 @@ import pytest
 from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.run import parse_manifest
-from xar_pipeline.studies.keydoor.run import user_model_result
+from xar_pipeline.scenario.pipeline import estimate_user_map
+from xar_pipeline.studies.keydoor.world import KeyDoorWorld
 from xar_pipeline.user_model import (
     Query,
     UserModelConfig,
@@ -187,9 +188,8 @@ def test_the_runner_writes_every_method_beside_the_contracts_keys():
                                       "queries": ["why not left at (1,3) facing east?"]}}]})
     (scenario,) = manifest.scenarios
     room = manifest.layout(scenario).room
-    result = user_model_result(manifest, scenario,
-                               {room.layout_id: enumerate_world_model(KeyDoorDynamics(room))},
-                               0).to_dict()
+    result = estimate_user_map(KeyDoorWorld(manifest), scenario, room,
+                               enumerate_world_model(KeyDoorDynamics(room)), 0).result.to_dict()
     assert set(result) == {"estimated", "true", "correct", "method", "family", "n_candidates",
                            "queries", "cav", "posterior", "and_search"}
     assert result["method"] == "cav"

@@ -14,8 +14,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from xar_pipeline._files import write_atomic
 from xar_pipeline.agents.ppo_config import PPOConfig
 from xar_pipeline.agents.sb3 import ActorCriticAgent, PolicyZip, custom_objects, reason
+from xar_pipeline.envs.experience import Experience, ExperienceRecorder, merge_experience
 from xar_pipeline.errors import RunFolderError
-from xar_pipeline.world_model.record import Experience, ExperienceRecorder, merge_experience
 
 
 class PPOAgent(ActorCriticAgent):

@@ -2,8 +2,9 @@
 retraining (``xar ask RUN "..."``, ``xar serve RUN``).
 
 :func:`open_run` reads the run folder once and returns the asker of its study: the key/door
-study's (:mod:`~xar_pipeline.ask.keydoor`: the paper's explanations under its six
-conditions, with the user's map estimated from the questions) or a tabular study's
+world's (:mod:`~xar_pipeline.ask.scenario`, for every study the scenario pipeline runs: the key/door
+room, any MiniGrid env; the paper's explanations under its six conditions, with the user's
+map estimated from the questions) or a tabular study's
 (:mod:`~xar_pipeline.ask.tabular`: the grid world's probabilities of success, the pet
 robot's survival and preference reasons). ``asker.ask(text, scenario, condition, session)``
 answers one question; every question it cannot answer is an :class:`AskError` of one line.
@@ -17,7 +18,7 @@ from xar_pipeline.ask.questions import AskError, Question, parse_question, quest
 from xar_pipeline.run.results import read_results
 
 #: the studies whose run folders can be asked, env.id -> what answers
-ASKABLE = ("keydoor", "gridworld", "aibo_survival", "aibo_preferences")
+ASKABLE = ("keydoor", "minigrid", "gridworld", "aibo_survival", "aibo_preferences")
 
 
 def open_run(run_dir: str | Path):
@@ -29,10 +30,12 @@ def open_run(run_dir: str | Path):
     if study not in ASKABLE:
         raise AskError(f"{run_dir}: a run of the {study!r} study; xar ask answers runs of "
                        f"{', '.join(ASKABLE)}")
-    if study == "keydoor":
-        from xar_pipeline.ask.keydoor import KeyDoorAsker
+    from xar_pipeline.run.registry import STUDIES
 
-        return KeyDoorAsker(run, results)
+    if STUDIES[study].has_world:
+        from xar_pipeline.ask.scenario import ScenarioAsker
+
+        return ScenarioAsker(run, results)
     from xar_pipeline.ask.tabular import TabularAsker
 
     return TabularAsker(run, results)

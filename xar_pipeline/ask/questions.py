@@ -1,13 +1,15 @@
-"""A person's question about the key/door robot: why it does an action in a state, why it
-does not, or why one rather than another.
+"""A person's question about the robot: why it does an action in a state, why it does not, or
+why one rather than another.
 
     why not left at (2,3) facing east?           the user expected left there
     why forward at (1,2) facing south with the key?
     why right rather than forward at (1,3) facing north, door open?
 
-The state part is the query grammar of the study's manifests
-(:func:`~xar_pipeline.user_model.cav.parse_query`): ``at (x,y)``, ``facing`` a direction
-(default east), ``with the key``, ``door open``. A "why not A" says the user expected ``A``
+The state part is the query grammar of the world's manifests (``world.parse_query``): for the
+key/door room ``at (x,y)``, ``facing`` a direction (default east), ``with the key``, ``door
+open`` (:func:`~xar_pipeline.user_model.cav.parse_query`); for a MiniGrid env ``carrying the
+yellow key``, ``with the yellow door open`` (:func:`~xar_pipeline.user_model.minigrid.
+parse_minigrid_query`). A "why not A" says the user expected ``A``
 there, and so does the ``B`` of "why A rather than B": both are queries the user-model
 estimate learns from. A plain "why A" says nothing of the user's map.
 """
@@ -17,10 +19,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from xar_pipeline.envs.keydoor import ACTION_NAMES, DIRECTION_NAMES, KeyDoorLayout
 from xar_pipeline.errors import QueryError, XarError, short_text, shown
 from xar_pipeline.types import State
-from xar_pipeline.user_model.cav import MAX_QUERY_LENGTH, Query, parse_query
+from xar_pipeline.user_model.cav import MAX_QUERY_LENGTH, Query
 
 KINDS = ("why", "why_not")
 EXAMPLES = ("'why not left at (2,3) facing east?', 'why forward at (1,2) facing south with the "
@@ -45,6 +46,8 @@ class Question:
     state: State
     action: str
     rather_than: str | None = None
+    #: the state in the world's words ("at (1,2) facing south with the key")
+    where: str = ""
 
     @property
     def expected(self) -> Query | None:
@@ -56,15 +59,13 @@ class Question:
 
     @property
     def text(self) -> str:
-        x, y, d, key, door = self.state
-        return question_text(self.kind, self.action, x, y, DIRECTION_NAMES[d], bool(key),
-                             bool(door), self.rather_than)
+        return question_text(self.kind, self.action, self.where, self.rather_than)
 
 
-def parse_question(text: str, room: KeyDoorLayout) -> Question:
-    """Read ``text`` (see the module docstring); a question that is malformed, names an
-    action that does not exist or a state that cannot occur in ``room`` is an
-    :class:`AskError` saying so."""
+def parse_question(text: str, room, world) -> Question:
+    """Read ``text`` (see the module docstring) in ``world``'s grammar; a question that is
+    malformed, names an action that does not exist or a state that cannot occur in ``room``
+    is an :class:`AskError` saying so."""
     short_text(text, "question", MAX_QUERY_LENGTH, f"e.g. {EXAMPLES}", AskError)
     match = _QUESTION.match(text)
     if not match:
@@ -73,21 +74,23 @@ def parse_question(text: str, room: KeyDoorLayout) -> Question:
         raise AskError(f"question {text!r}: 'why not A rather than B' asks two things; ask "
                        "'why not A ...?' or 'why B rather than A ...?'")
     try:
-        query = parse_query(f"{match['action']} {match['where']}", room)
+        query = world.parse_query(f"{match['action']} {match['where']}", room)
     except QueryError as exc:
         raise AskError(f"question {text!r}: {exc}") from None
     other = match["other"].lower() if match["other"] else None
-    if other is not None and other not in ACTION_NAMES:
+    actions = world.action_names
+    if other is not None and other not in actions:
         raise AskError(f"question {text!r}: action {other!r} does not exist; allowed: "
-                       f"{', '.join(ACTION_NAMES)}")
+                       f"{', '.join(actions)}")
     if other == query.action:
         raise AskError(f"question {text!r}: asks why {other} rather than itself")
-    return Question("why_not" if match["not"] else "why", query.state, query.action, other)
+    return Question("why_not" if match["not"] else "why", query.state, query.action, other,
+                    world.state_words(room, query.state))
 
 
-def question_text(kind: str, action: str, x: int, y: int, direction: str, key: bool = False,
-                  door_open: bool = False, rather_than: str | None = None) -> str:
-    """The text of a question given by its parts (the ask page's controls)."""
+def question_text(kind: str, action: str, where: str, rather_than: str | None = None) -> str:
+    """The text of a question given by its parts: ``where`` is the state in the world's
+    words (``world.state_words``, ``world.form_words`` of the ask page's controls)."""
     if kind not in KINDS:
         raise AskError(f"kind: got {shown(kind)}; allowed: {', '.join(KINDS)}")
     if kind == "why_not" and rather_than:
@@ -95,6 +98,5 @@ def question_text(kind: str, action: str, x: int, y: int, direction: str, key: b
     head = f"why not {action}" if kind == "why_not" else f"why {action}"
     if rather_than:
         head += f" rather than {rather_than}"
-    extras = [part for part, on in (("with the key", key), ("door open", door_open)) if on]
-    return f"{head} at ({x},{y}) facing {direction}{' ' + ', '.join(extras) if extras else ''}?"
+    return f"{head} {where}?"
 

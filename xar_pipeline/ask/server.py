@@ -30,7 +30,7 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, model_validator
 from starlette.exceptions import HTTPException
 
-from xar_pipeline.ask import AskError, open_run, question_text
+from xar_pipeline.ask import AskError, open_run
 from xar_pipeline.config import FILE_NAME
 from xar_pipeline.errors import XarError, clipped, shown
 from xar_pipeline.user_study.server import add_study
@@ -87,13 +87,16 @@ class AskRequest(BaseModel):
                              f"{', '.join(missing)}")
         return self
 
-    def text(self) -> str:
-        """The question as the asker reads it."""
+    def text(self, asker) -> str:
+        """The question as the asker reads it: the text, or the fields in its world's words."""
         if self.question is not None:
             return self.question
+        if not hasattr(asker, "question_text"):
+            raise AskError(f"run {asker.name!r}: its study has no room to point at; ask it by "
+                           "text ('question')")
         s = self.state
-        return question_text(self.kind, self.action, s.x, s.y, s.direction, key=s.key,
-                             door_open=s.door_open, rather_than=self.rather_than)
+        return asker.question_text(self.kind, self.action, s.x, s.y, s.direction, s.key,
+                                   s.door_open, self.rather_than, self.scenario)
 
 
 class ServeError(XarError):
@@ -238,7 +241,7 @@ def create_app(folders: list[Path]) -> FastAPI:
     @app.post("/api/ask")
     def ask(body: AskRequest):
         asker = asker_of(body.run)
-        text = body.text()
+        text = body.text(asker)
         with lock:
             answer = asker.ask(text, scenario=body.scenario, condition=body.condition,
                                session=body.session).to_dict()

@@ -213,7 +213,7 @@ class GridWorldEnv(FiniteMDPEnv):
 
     The default is the talk's deterministic task (``xar/GridWorld-v0``);
     ``GridWorldEnv(GridWorld(slip=0.2))`` is its stochastic one (``xar/GridWorldStochastic-v0``,
-    the slip of experiments/cruz_gridworld.yaml). Episodes are truncated after 100 steps.
+    the slip of experiments/gridworld.yaml). Episodes are truncated after 100 steps.
     """
 
     action_names = ACTION_NAMES

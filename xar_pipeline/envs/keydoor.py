@@ -123,6 +123,10 @@ class KeyDoorLayout:
         keys = "_".join(f"k{x}-{y}" for x, y in self.keys)
         return f"s{self.size}_{keys}_d{self.door[0]}-{self.door[1]}"
 
+    def describe(self) -> str:
+        """``"keys [[1, 4]], door [3, 2]"``: the room in a few words (the report's)."""
+        return f"keys {[list(k) for k in self.keys]}, door {list(self.door)}"
+
     def problems(self) -> list[tuple[str, str]]:
         """Every reason this layout is impossible, as ``(field, message)`` pairs."""
         found: list[tuple[str, str]] = []

@@ -386,6 +386,15 @@ class MiniGridDynamics:
             self._start = _with_agent(self.env, self._start, agent)
         _check_steps(self.env, self.name, self.seed, check_steps)
 
+    @property
+    def layout(self) -> "MiniGridLayout":
+        """The layout this room is: its env seed and the agent's pose, if given."""
+        return MiniGridLayout(self.seed, self.agent)
+
+    @property
+    def layout_id(self) -> str:
+        return self.layout.layout_id
+
     def start_states(self) -> list[State]:
         return [self._start]
 
@@ -488,11 +497,6 @@ class MiniGridLayout:
     def layout_id(self) -> str:
         pose = "" if self.agent is None else "-agent-" + "-".join(map(str, self.agent))
         return f"seed-{self.env_seed}{pose}"
-
-    @property
-    def room(self) -> "MiniGridLayout":
-        """The layout itself: a pose is part of a MiniGrid layout (its world models' key)."""
-        return self
 
     def to_dict(self) -> dict:
         return {"env_seed": self.env_seed,

@@ -258,7 +258,23 @@ def simulate_study(
     probes = {scenario.id: _observer(scenario.maps, 0, k) for scenario in scenarios}
     left = {(scenario.id, condition): probes[scenario.id].consistent(scenes)
             for scenario in scenarios for condition, scenes in scenario.explanations.items()}
-    answers: dict[tuple[str, str], list[str | None]] = {}
+    answers = _answers(scenarios, left, n_observers, seed, k)
+    cells = _cells(scenarios, probes, left, answers)
+    conditions = tuple(dict.fromkeys(c for s in scenarios for c in s.explanations))
+    return SimulatedStudy("exact" if k is None else "bounded", k, n_observers, conditions,
+                          tuple(s.id for s in scenarios), tuple(cells))
+
+
+#: (scenario id, condition): a cell of Table 4
+CellId = tuple[str, str]
+
+
+def _answers(scenarios: Sequence[StudyScenario], left: Mapping[CellId, tuple[str, ...]],
+             n_observers: int, seed: int, k: int | None) -> dict[CellId, list[str | None]]:
+    """Every observer's answer in every cell, observer by observer, each answering the cells
+    in turn (scenarios in order, then conditions in order); ``left``: the maps each cell's
+    explanation leaves."""
+    answers: dict[CellId, list[str | None]] = {}
     for observer_seed in np.random.SeedSequence(seed).spawn(n_observers):
         # One generator per observer, which its observers of every scenario share.
         rng = np.random.default_rng(observer_seed)
@@ -267,6 +283,13 @@ def simulate_study(
             for condition in scenario.explanations:
                 cell = (scenario.id, condition)
                 answers.setdefault(cell, []).append(observer.choose(left[cell]))
+    return answers
+
+
+def _cells(scenarios: Sequence[StudyScenario], probes: Mapping[str, ExactObserver],
+           left: Mapping[CellId, tuple[str, ...]], answers: Mapping[CellId, list[str | None]]
+           ) -> list[CellResult]:
+    """Each cell's result from its answers, scenarios in order, then conditions in order."""
     cells = []
     for scenario in scenarios:
         probe = probes[scenario.id]
@@ -280,9 +303,7 @@ def simulate_study(
                 consistent=left[(scenario.id, condition)],
                 scenes_shown=len(scenes),
                 scenes_attended=len(probe.attended(scenes))))
-    conditions = tuple(dict.fromkeys(c for s in scenarios for c in s.explanations))
-    return SimulatedStudy("exact" if k is None else "bounded", k, n_observers, conditions,
-                          tuple(s.id for s in scenarios), tuple(cells))
+    return cells
 
 
 def _observer(maps: Mapping[str, WorldModel], seed: Seed, k: int | None

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from xar_pipeline.evaluation import Evaluation
+from xar_pipeline.evaluation.evaluate import Evaluation
 from xar_pipeline.evaluation.paper_figures import TABLE_1, TABLE_4
 from xar_pipeline.present.report import Section, paragraph, table
 

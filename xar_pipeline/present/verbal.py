@@ -15,6 +15,7 @@ from xar_pipeline.envs.keydoor import (
     Cell,
     KeyDoorLayout,
     ahead_of,
+    cell_at,
     cell_at_offset,
 )
 from xar_pipeline.envs.minigrid_world import restore
@@ -211,6 +212,27 @@ def thing_ahead(room, state) -> str:
     if found is None:
         return "floor"
     return found.type if found.type in ("goal", "lava", "wall") else f"{found.color} {found.type}"
+
+
+def action_words(room, state, action: str) -> str:
+    """``action`` in ``state`` as a direct answer says it: "turn left", "go forward", "pick up
+    the key" (the thing ahead named where the action acts on it), "open the door"."""
+    if action in ("left", "right"):
+        return f"turn {action}"
+    if action == "forward":
+        return "go forward"
+    if isinstance(room, KeyDoorLayout):
+        ahead = cell_at(room, state, *ahead_of(state))
+        if action == "pickup":
+            return "pick up the key" if ahead == "key" else "pick up"
+        return "open the door" if ahead in ("door", "open_door") else "open"
+    thing = thing_ahead(room, state)  # any MiniGrid env's room
+    if action == "pickup":
+        return f"pick up the {thing}" if thing not in ("floor", "wall", "goal", "lava") \
+            else "pick up"
+    if action == "toggle":
+        return f"open the {thing}" if thing.endswith(("door", "box")) else "toggle"
+    return {"drop": "drop what I carry", "done": "say I am done"}.get(action, action)
 
 
 def _key_cell(room, transition) -> Cell | None:

@@ -1,44 +1,14 @@
 """Running a study: :func:`run_experiment` hands a manifest to its study's runner (the
 registry, :mod:`xar_pipeline.run.registry`) under the process-wide settings, into a run folder.
 
-What every study shares lives here: :class:`RunResult` and the run folder
-(:mod:`xar_pipeline.run.folder`); ``results.json``'s header and writer are
+What every study shares lives here: :class:`RunResult` (:mod:`xar_pipeline.run.experiment`)
+and the run folder (:mod:`xar_pipeline.run.folder`); ``results.json``'s header and writer are
 :mod:`xar_pipeline.run.results`.
 """
 
-from __future__ import annotations
-
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
-
+from xar_pipeline.run.experiment import RunResult, run_experiment
 from xar_pipeline.run.folder import run_folder
 from xar_pipeline.run.registry import STUDIES, load_manifest, parse_manifest
-
-
-@dataclass(frozen=True)
-class RunResult:
-    out_dir: Path
-    results: dict[str, Any]
-    summary: tuple[str, ...] = ()  # a few lines for the terminal
-    #: the key/door and MiniGrid studies' typed results of each scenario
-    #: (:class:`~xar_pipeline.studies.keydoor.results.ScenarioResult`), as results.json has them
-    scenarios: tuple = ()
-
-
-def run_experiment(manifest: Any, out_dir: str | Path, log=print, force: bool = False
-                   ) -> RunResult:
-    """Run every stage of ``manifest`` and write the run folder ``out_dir``, under the
-    process-wide settings of :func:`xar_pipeline.settings.process_settings` (restored after).
-
-    ``out_dir`` must be new, empty or an xar run folder; ``force`` uses any folder
-    (:mod:`xar_pipeline.run.folder`)."""
-    from xar_pipeline.settings import process_settings
-
-    runner = STUDIES[manifest.env.id].load("runner")
-    with process_settings(manifest), run_folder(out_dir, manifest, force) as out:
-        return runner(manifest, out, log)
-
 
 __all__ = ["RunResult", "STUDIES", "load_manifest", "parse_manifest", "run_experiment",
            "run_folder"]

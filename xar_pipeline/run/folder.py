@@ -23,8 +23,8 @@ from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
 from typing import Any, Iterator
 
-from xar_pipeline import __version__
 from xar_pipeline._files import note_written, recording_writes, temp_target, write_json
+from xar_pipeline._version import __version__
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.run.results import RESULTS_FILE
 

@@ -23,19 +23,28 @@ class Study:
     manifest: str   # the manifest dataclass
     check: str      # check(manifest, source): what the converter cannot see (raises)
     runner: str     # run(manifest, out, log) -> RunResult
+    #: world(manifest) -> a World (xar_pipeline/world.py), for the studies the scenario
+    #: pipeline runs; None for the tabular ones, which explain Q-tables, not plans
+    world: str | None = None
 
     def load(self, part: str) -> Any:
         module, name = getattr(self, part).split(":")
         return getattr(importlib.import_module(module), name)
 
+    @property
+    def has_world(self) -> bool:
+        return self.world is not None
+
 
 STUDIES: dict[str, Study] = {
     "keydoor": Study("xar_pipeline.studies.keydoor.manifest:Manifest",
                      "xar_pipeline.studies.keydoor.manifest:check",
-                     "xar_pipeline.studies.keydoor.run:run_keydoor"),
+                     "xar_pipeline.studies.keydoor.run:run_keydoor",
+                     "xar_pipeline.studies.keydoor.world:KeyDoorWorld"),
     "minigrid": Study("xar_pipeline.studies.minigrid.manifest:MiniGridManifest",
                       "xar_pipeline.studies.minigrid.manifest:check",
-                      "xar_pipeline.studies.minigrid.run:run_minigrid"),
+                      "xar_pipeline.studies.minigrid.run:run_minigrid",
+                      "xar_pipeline.studies.minigrid.world:MiniGridWorld"),
     "gridworld": Study("xar_pipeline.studies.gridworld.manifest:GridManifest",
                        "xar_pipeline.studies.gridworld.manifest:check",
                        "xar_pipeline.studies.gridworld.run:run_gridworld"),
@@ -46,6 +55,15 @@ STUDIES: dict[str, Study] = {
                               "xar_pipeline.studies.petrobot.manifest:check_preferences",
                               "xar_pipeline.studies.petrobot.preferences:run_preferences"),
 }
+
+
+def world_of(manifest: Any) -> Any:
+    """The :class:`~xar_pipeline.world.World` of a manifest of a scenario-pipeline study
+    (``env.id`` keydoor or minigrid); a ``ValueError`` for a tabular study's."""
+    study = STUDIES[manifest.env.id]
+    if not study.has_world:
+        raise ValueError(f"env.id {manifest.env.id!r} is a tabular study, with no world")
+    return study.load("world")(manifest)
 
 
 def load_manifest(path: str | Path) -> Any:

@@ -11,8 +11,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Mapping
 
-from xar_pipeline import __version__
 from xar_pipeline._files import write_json
+from xar_pipeline._version import __version__
 
 RESULTS_FILE = "results.json"
 #: the packages whose versions results.json records

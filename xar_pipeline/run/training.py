@@ -3,11 +3,11 @@ training a run folder keeps (``policy.zip``, ``experience.npz``, ``training.json
 reuses; a policy is loaded as data (:meth:`PPOAgent.load`). The key/door and MiniGrid studies
 use these.
 
-A study's manifest says what its env is: ``manifest.make_vec_env(layouts, n)`` PPO's
-training env, ``n`` copies drawing one of ``layouts`` at each reset and recording every
-transition (the key/door room as arrays, or MiniGrid tasks), ``manifest.make_rollouts(layouts,
-n)`` episodes side by side for the checks, and ``manifest.spaces()`` its observation and
-action spaces; ``manifest.training`` is a
+The world (:class:`~xar_pipeline.world.World`) gives the env: ``world.make_vec_env(layouts,
+n)`` PPO's training env, ``n`` copies drawing one of ``layouts`` at each reset and recording
+every transition (the key/door room as arrays, or MiniGrid tasks), ``world.make_rollouts(
+layouts, n)`` episodes side by side for the checks, and ``world.spaces()`` its observation
+and action spaces; the manifest gives the settings: ``manifest.training`` is a
 :class:`~xar_pipeline.agents.ppo_config.PPOConfig` with ``eval_episodes``.
 
 With a manifest's ``policy:`` the agent was trained elsewhere: nothing is trained, the zip is
@@ -29,8 +29,8 @@ from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
-from xar_pipeline import __version__
 from xar_pipeline._files import write_atomic, write_json
+from xar_pipeline._version import __version__
 from xar_pipeline.agents import evaluate_policy
 from xar_pipeline.agents.policy_file import policy_error, read_policy
 from xar_pipeline.errors import RunFolderError
@@ -40,6 +40,7 @@ from xar_pipeline.world_model import load_experience, save_experience
 
 if TYPE_CHECKING:
     from xar_pipeline.agents.ppo import PPOAgent
+    from xar_pipeline.world import World
 
 POLICY_FILE = "policy.zip"
 EXPERIENCE_FILE = "experience.npz"
@@ -54,14 +55,14 @@ TRAINING_FILES = (POLICY_FILE, EXPERIENCE_FILE)
 MARKER_FORMAT = 3
 
 
-def trained_agent(manifest, train_layouts: list, out: Path, seeds: Seeds, log):
+def trained_agent(world: World, manifest, train_layouts: list, out: Path, seeds: Seeds, log):
     """The agent, its experience and its training log: the finished training in ``out`` when
     it has the same settings, else a new one (saved, its marker written last); with the
     manifest's ``policy``, that agent (:func:`external_agent`)."""
     if manifest.policy is not None:
-        return external_agent(manifest, out, log)
+        return external_agent(world, manifest, out, log)
     fingerprint = training_fingerprint(manifest, train_layouts)
-    reused = load_finished_training(out, fingerprint, manifest)
+    reused = load_finished_training(out, fingerprint, world)
     if reused is not None:
         log(f"reusing the finished training in {out / TRAINING_MARKER}")
         for name in (*TRAINING_FILES, TRAINING_MARKER):
@@ -69,7 +70,7 @@ def trained_agent(manifest, train_layouts: list, out: Path, seeds: Seeds, log):
         return reused
     # A marker of another training must not outlive this one, whatever stops it.
     (out / TRAINING_MARKER).unlink(missing_ok=True)
-    agent, experience, training_log = train(manifest, train_layouts, seeds["train"],
+    agent, experience, training_log = train(world, manifest, train_layouts, seeds["train"],
                                             seeds["check"])
     agent.save(out / POLICY_FILE)
     save_experience(experience, out / EXPERIENCE_FILE)
@@ -79,7 +80,7 @@ def trained_agent(manifest, train_layouts: list, out: Path, seeds: Seeds, log):
     return agent, experience, training_log
 
 
-def external_agent(manifest, out: Path, log):
+def external_agent(world: World, manifest, out: Path, log):
     """The agent of the manifest's ``policy`` zip, its (empty) experience and a log that says
     where it came from (``source``: path, SHA-256, algorithm) instead of training checks.
 
@@ -93,7 +94,7 @@ def external_agent(manifest, out: Path, log):
     source = f"manifest {manifest.name!r}"  # the runner is not told the manifest's file
     policy = read_policy(manifest, source)  # again: the file may have changed since
     try:
-        agent = load_sb3(policy, spec.algorithm, *manifest.spaces())
+        agent = load_sb3(policy, spec.algorithm, *world.spaces())
     except ValueError as exc:
         raise policy_error(manifest, source, exc) from None
     log(f"explaining the {spec.algorithm.upper()} policy in {spec.path}; nothing is trained")
@@ -126,7 +127,7 @@ def training_fingerprint(manifest, train_layouts: list) -> str:
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()
 
 
-def load_finished_training(out: Path, fingerprint: str, manifest):
+def load_finished_training(out: Path, fingerprint: str, world: World):
     """The finished training in ``out`` (agent, experience, log) if its marker has this
     fingerprint; None if there is none or it is another training. A marker xar did not
     write, a file missing, or one that is not the file the marker recorded (copied from
@@ -147,7 +148,7 @@ def load_finished_training(out: Path, fingerprint: str, manifest):
             raise RunFolderError(f"{path}: not the file {marker.name} recorded (its SHA-256 "
                                  "differs: copied from another run, or damaged); delete "
                                  f"{marker} to train again")
-    return load_policy(manifest, out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
+    return load_policy(world, out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
 
 
 def read_training_marker(marker: Path) -> dict:
@@ -186,14 +187,14 @@ def file_sha256(path: Path) -> str:
         return hashlib.file_digest(file, "sha256").hexdigest()
 
 
-def load_policy(manifest, path: Path) -> PPOAgent:
-    """The saved policy of a training with the manifest's settings (its spaces are the env's)."""
+def load_policy(world: World, path: Path) -> PPOAgent:
+    """The saved policy of a training in ``world`` (its spaces are the env's)."""
     from xar_pipeline.agents.ppo import PPOAgent  # torch: only a run loads it
 
-    return PPOAgent.load(path, *manifest.spaces())
+    return PPOAgent.load(path, *world.spaces())
 
 
-def train(manifest, train_layouts: list, seed: int, check_seed: int):
+def train(world: World, manifest, train_layouts: list, seed: int, check_seed: int):
     """Train PPO on ``train_layouts`` until it succeeds often enough there, or the budget ends.
 
     Returns the agent, the experience recorded in every env copy, and a log of the checks.
@@ -201,7 +202,7 @@ def train(manifest, train_layouts: list, seed: int, check_seed: int):
     cfg = manifest.training
     from xar_pipeline.agents.ppo import PPOAgent  # torch: a run only
 
-    vec = manifest.make_vec_env(train_layouts, cfg.n_envs)  # it records every transition
+    vec = world.make_vec_env(train_layouts, cfg.n_envs)  # it records every transition
     vec.seed(seed)
     agent = PPOAgent.create(vec, cfg, seed)
     checks, started, seconds_checking = [], time.perf_counter(), 0.0
@@ -214,7 +215,7 @@ def train(manifest, train_layouts: list, seed: int, check_seed: int):
             return True
         check_started = time.perf_counter()
         # Greedy: a sampling policy reaches the goal long before it goes there directly.
-        check = evaluate_policy(agent, lambda n: manifest.make_rollouts(train_layouts, n),
+        check = evaluate_policy(agent, lambda n: world.make_rollouts(train_layouts, n),
                                 train_layouts, cfg.check_episodes, check_seed)
         seconds_checking += time.perf_counter() - check_started
         checks.append({"timesteps": timesteps, "success_rate": check.success_rate})

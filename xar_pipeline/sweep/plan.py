@@ -23,7 +23,7 @@ from typing import Any, Sequence
 
 import yaml
 
-from xar_pipeline import __version__
+from xar_pipeline._version import __version__
 from xar_pipeline.config import read_yaml
 from xar_pipeline.errors import ManifestError, XarError, shown
 from xar_pipeline.run.registry import parse_manifest

@@ -40,7 +40,8 @@ from xar_pipeline.envs.minigrid_world import (
 )
 from xar_pipeline.errors import LayoutError, QueryError, short_text, shown
 from xar_pipeline.types import State, WorldModel
-from xar_pipeline.user_model import UserModelConfig, UserModelEstimate, estimate_among
+from xar_pipeline.user_model.config import UserModelConfig, UserModelEstimate
+from xar_pipeline.user_model.maps import embed_candidates, estimate_embedded
 from xar_pipeline.user_model.cav import MAX_COORDINATE_DIGITS, MAX_QUERY_LENGTH, Query
 from xar_pipeline.user_model.embed import labelled_graph
 from xar_pipeline.world_model import enumerate_world_model, steps_to_end
@@ -506,6 +507,44 @@ def minigrid_state_label(dynamics: MiniGridDynamics) -> Callable[[State], str]:
 
 # -- the estimate -------------------------------------------------------------------------------
 
+class MiniGridCandidateMaps:
+    """The candidate rooms of one MiniGrid room ("one object elsewhere"), built and embedded
+    once (Graph2Vec does not depend on the queries), and the estimate for any queries about
+    them, as :class:`~xar_pipeline.user_model.CandidateMaps` is for the key/door room.
+
+    ``room`` is ``MiniGridDynamics(name, seed, agent=..., **kwargs)``. ``own_world_model`` is
+    the agent's learned model of it, needed when ``config.own_model`` is "learned".
+    ``candidates``: :func:`build_candidates`'s, to reuse them.
+    """
+
+    def __init__(self, room: MiniGridDynamics, name: str, kwargs: Mapping[str, Any] | None,
+                 config: UserModelConfig, seed: int, own_world_model: WorldModel | None = None,
+                 candidates: Sequence[CandidateRoom] | None = None):
+        if config.own_model == "learned" and own_world_model is None:
+            raise ValueError("config.own_model is 'learned': pass the agent's own_world_model")
+        self.room, self.config, self.seed = room, config, seed
+        self.candidates = (list(candidates) if candidates is not None
+                           else build_candidates(room, name, kwargs))
+        self._own = own_world_model
+        self._embedded: tuple[np.ndarray, np.ndarray] | None = None
+        self._sizes: np.ndarray | None = None
+
+    def estimate(self, queries: Sequence[Query]) -> UserModelEstimate:
+        built = self.candidates
+        if self._embedded is None:
+            graphs = [labelled_graph(c.world_model, minigrid_state_label(c.dynamics))
+                      for c in built]
+            own = (labelled_graph(self._own, minigrid_state_label(self.room))
+                   if self.config.own_model == "learned" else None)
+            self._embedded = embed_candidates(graphs, own, self.config, self.seed)
+            self._sizes = np.array([c.discriminating_count(built[0]) for c in built])
+        labels = [minigrid_query_labels(built, _checked(q, self.room)) for q in queries]
+        # the likelihoods are judged against the agent's room, which the user asks about
+        surprising = [q.action not in built[0].optimal_first_actions(q.state) for q in queries]
+        return estimate_embedded([c.moved for c in built], *self._embedded, labels, surprising,
+                                 self._sizes, self.config, self.seed)
+
+
 def estimate_minigrid_user_model(
     room: MiniGridDynamics,
     name: str,
@@ -519,24 +558,10 @@ def estimate_minigrid_user_model(
 ) -> UserModelEstimate:
     """Which room with one object elsewhere the user holds, from ``queries`` (states of
     ``room``, e.g. :func:`parse_minigrid_query`'s), as :func:`~xar_pipeline.user_model.
-    estimate_from_queries` estimates it for the key/door room.
-
-    ``room`` is ``MiniGridDynamics(name, seed, agent=..., **kwargs)``. ``own_world_model`` is
-    the agent's learned model of it, needed when ``config.own_model`` is "learned".
-    ``candidates``: :func:`build_candidates`'s, to reuse them across estimates.
-    """
-    if config.own_model == "learned" and own_world_model is None:
-        raise ValueError("config.own_model is 'learned': pass the agent's own_world_model")
-    built = list(candidates) if candidates is not None else build_candidates(room, name, kwargs)
-    graphs = [labelled_graph(c.world_model, minigrid_state_label(c.dynamics)) for c in built]
-    own = (labelled_graph(own_world_model, minigrid_state_label(room))
-           if config.own_model == "learned" else None)
-    labels = [minigrid_query_labels(built, _checked(q, room)) for q in queries]
-    # the likelihoods are judged against the agent's room, which the user asks about
-    surprising = [q.action not in built[0].optimal_first_actions(q.state) for q in queries]
-    sizes = np.array([c.discriminating_count(built[0]) for c in built])
-    return estimate_among([c.moved for c in built], graphs, own, labels, surprising, sizes,
-                          config, seed)
+    estimate_from_queries` estimates it for the key/door room (see
+    :class:`MiniGridCandidateMaps`)."""
+    return MiniGridCandidateMaps(room, name, kwargs, config, seed, own_world_model,
+                                 candidates).estimate(queries)
 
 
 def _checked(query: Query, room: MiniGridDynamics) -> Query:
@@ -546,7 +571,7 @@ def _checked(query: Query, room: MiniGridDynamics) -> Query:
     return query
 
 
-__all__ = ["MAX_CANDIDATES", "CandidateRoom", "MovedObject", "MovedObjectEnv", "RoomAsIs",
+__all__ = ["MAX_CANDIDATES", "CandidateRoom", "MiniGridCandidateMaps", "MovedObject", "MovedObjectEnv", "RoomAsIs",
            "StateMap",
            "build_candidates", "candidate_dynamics", "candidate_rooms", "door_cells",
            "estimate_minigrid_user_model", "minigrid_query_labels", "minigrid_state_label",

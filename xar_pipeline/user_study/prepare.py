@@ -1,5 +1,5 @@
 """``xar study RUN --out STUDY``: a user study people take in a browser, from a finished run of
-the key/door study.
+any study the scenario pipeline runs (the key/door room, a MiniGrid env).
 
 The study folder holds everything the server needs, so it can be moved or served without the
 run:
@@ -32,16 +32,13 @@ from typing import Sequence
 
 import numpy as np
 
-from xar_pipeline import __version__
 from xar_pipeline._files import write_atomic
-from xar_pipeline.ask.keydoor import action_words
-from xar_pipeline.envs.keydoor import DIRECTION_NAMES, KeyDoorLayout
-from xar_pipeline.errors import StudyError, shown
-from xar_pipeline.evaluation.keydoor import candidate_rooms
-from xar_pipeline.present.panels import render_room
+from xar_pipeline._version import __version__
+from xar_pipeline.envs.keydoor import DIRECTION_NAMES
+from xar_pipeline.errors import StudyError, XarError, shown
 from xar_pipeline.run.results import read_results
 from xar_pipeline.run.seeds import derive
-from xar_pipeline.studies.keydoor.results import ScenarioResult
+from xar_pipeline.scenario.results import ScenarioResult
 from xar_pipeline.user_study.design import DESIGNS, schedule
 from xar_pipeline.user_study.questionnaire import DEFAULT_YAML
 from xar_pipeline.user_study.study import SCHEDULE_COLUMNS, STUDY_FILE, is_study_folder
@@ -73,7 +70,7 @@ def prepare_study(run_dir: str | Path, out: str | Path, participants: int = 24,
         what = "a study" if is_study_folder(out) else "not an empty folder"
         raise StudyError(f"--out {out}: is {what}; a study is prepared into a new folder (an "
                          "existing one may hold answers, which are never written over)")
-    chosen = _study_scenarios(run, scenarios)
+    world, chosen = _study_scenarios(run, scenarios)
     conditions = list(chosen[0].conditions)
     try:
         visits = schedule(participants, [s.id for s in chosen], conditions, design, seed)
@@ -94,7 +91,7 @@ def prepare_study(run_dir: str | Path, out: str | Path, participants: int = 24,
                     raise StudyError(f"{run / panel}: missing; the run folder {run} is "
                                      "incomplete: run its manifest again")
         try:
-            entries = [_scenario_entry(run, building, scenario, derive(seed, i))
+            entries = [_scenario_entry(world, run, building, scenario, derive(seed, i))
                        for i, scenario in enumerate(chosen)]
             study = {"xar_version": __version__, "study_id": secrets.token_hex(8),
                      "run": str(run.resolve()), "design": design, "medium": medium,
@@ -125,15 +122,24 @@ def _write_files(building: Path, study: dict, visits) -> None:
         file.write(secrets.token_urlsafe(18) + "\n")
 
 
-def _study_scenarios(run: Path, wanted: Sequence[str] | None) -> list[ScenarioResult]:
-    """The run's scenarios a study can show: each with a user model (the participant's map)
-    and the conditions' explanations."""
+def _study_scenarios(run: Path, wanted: Sequence[str] | None) -> tuple[object, list]:
+    """The run's world, and its scenarios a study can show: each with a user model (the
+    participant's map) and the conditions' explanations."""
+    from xar_pipeline.run.registry import STUDIES, parse_manifest, world_of
+
     results, study = read_results(run, StudyError, "to build a study from")
-    if study != "keydoor":
-        raise StudyError(f"{run}: a run of the {study!r} study; xar study builds the key/door "
-                         "study's user study (a run of env.id keydoor)")
+    if study not in STUDIES or not STUDIES[study].has_world:
+        allowed = ", ".join(name for name, s in STUDIES.items() if s.has_world)
+        raise StudyError(f"{run}: a run of the {study!r} study; xar study builds user studies "
+                         f"of the scenario pipeline's runs (env.id {allowed})")
+    data = {k: v for k, v in results["manifest"].items() if k != "policy"}
     try:
-        found = [ScenarioResult.from_dict(s) for s in results["scenarios"]]
+        world = world_of(parse_manifest(data, source=str(run / "results.json")))
+    except XarError as exc:
+        raise StudyError(f"{run}: its results.json holds no manifest this xar reads ({exc})"
+                         ) from None
+    try:
+        found = [ScenarioResult.from_dict(s, world) for s in results["scenarios"]]
     except (ValueError, KeyError, TypeError) as exc:
         raise StudyError(f"{run / 'results.json'}: not the results of a run xar wrote "
                          f"({exc!r}); run the manifest again") from None
@@ -142,7 +148,7 @@ def _study_scenarios(run: Path, wanted: Sequence[str] | None) -> list[ScenarioRe
         raise StudyError(f"{run}: no scenario has both a user model (the participant's map) "
                          "and explanations; a study needs scenarios with user_model queries")
     if wanted is None:
-        return usable
+        return world, usable
     by_id = {s.id: s for s in usable}
     for name in wanted:
         if name not in by_id:
@@ -151,25 +157,26 @@ def _study_scenarios(run: Path, wanted: Sequence[str] | None) -> list[ScenarioRe
     if len(set(wanted)) != len(wanted) or not wanted:
         raise StudyError(f"--scenarios: got {', '.join(wanted) or 'none'}; allowed: one or "
                          "more scenarios, each once")
-    return [by_id[name] for name in wanted]
+    return world, [by_id[name] for name in wanted]
 
 
-def _scenario_entry(run: Path, folder: Path, scenario: ScenarioResult, seed: int) -> dict:
-    """One scenario of ``study.json``, its images written under ``folder/images/ID/``."""
+def _scenario_entry(world, run: Path, folder: Path, scenario: ScenarioResult, seed: int
+                    ) -> dict:
+    """One scenario of ``study.json``, its images written under ``folder/images/ID/``: the
+    situation (the room as the participant believes it, the robot at its start) and the maps
+    of question 1 (the robot's first: the right answer), in a shuffled order."""
     images = Path("images") / scenario.id
     user = scenario.user_model
-    agent = scenario.layout.agent
-    believed = KeyDoorLayout(user.true.size, user.true.keys, user.true.door, agent)
-    render_room(believed, folder / images / "situation.png", coordinates=True)
-    rooms = candidate_rooms(scenario.layout, user.family, [user.true, user.estimate.room])
+    world.render_room(scenario.layout, folder / images / "situation.png", user.true,
+                      coordinates=True)
+    rooms = world.question_maps(scenario)
     order = np.random.default_rng(seed).permutation(len(rooms))
     maps = []
     for i in order:
-        room = rooms[i]
-        image = images / f"map_{room.layout_id}.png"
-        render_room(KeyDoorLayout(room.size, room.keys, room.door, agent), folder / image,
-                    coordinates=True)
-        maps.append({"id": room.layout_id, "image": str(image)})
+        name = world.map_id(rooms[i])
+        image = images / f"map_{name}.png"
+        world.render_room(scenario.layout, folder / image, rooms[i], coordinates=True)
+        maps.append({"id": name, "image": str(image)})
     first = scenario.scenes[0]
     state = tuple(first.transition.state)
     explanations = {}
@@ -181,10 +188,12 @@ def _scenario_entry(run: Path, folder: Path, scenario: ScenarioResult, seed: int
             shutil.copyfile(run / panel, folder / image)
             panels.append(str(image))
         explanations[name] = {"text": condition.text, "panels": panels}
+    believed = world.map_room(scenario.layout, user.true)
     return {"id": scenario.id, "situation": str(images / "situation.png"),
             "robot": {"x": state[0], "y": state[1], "facing": DIRECTION_NAMES[state[2]],
-                      "next_action": action_words(believed, state, first.transition.action)},
-            "queries": list(scenario.queries), "true_map": scenario.room.layout_id,
+                      "next_action": world.action_words(believed, state,
+                                                        first.transition.action)},
+            "queries": list(scenario.queries), "true_map": world.map_id(rooms[0]),
             "maps": maps, "explanations": explanations}
 
 

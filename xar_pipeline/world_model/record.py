@@ -1,52 +1,18 @@
-"""Recording the agent's experience while it learns, and saving it beside the policy."""
+"""Saving the agent's experience beside the policy, and reading it back (the experience
+itself and the wrapper that counts it are :mod:`xar_pipeline.envs.experience`'s)."""
 
 from __future__ import annotations
 
 import zipfile
 from collections import Counter
 from pathlib import Path
-from typing import Any, Iterable
 
-import gymnasium as gym
 import numpy as np
 
 from xar_pipeline._files import write_atomic
-from xar_pipeline.agents.evaluate import choose_action
+from xar_pipeline.envs.experience import Experience
 from xar_pipeline.errors import RunFolderError
-from xar_pipeline.types import Policy, Transition
-
-#: layout id -> how often each transition was experienced in that layout
-Experience = dict[str, Counter]
-
-
-class ExperienceRecorder(gym.Wrapper):
-    """Counts every transition the wrapped env makes, per layout.
-
-    The wrapped env must expose ``state`` (the abstract state), ``layout_id`` and
-    ``action_names``: :class:`~xar_pipeline.envs.keydoor.KeyDoorEnv` does, and
-    :class:`~xar_pipeline.envs.minigrid_world.MiniGridTask` for any MiniGrid env.
-    """
-
-    def __init__(self, env: gym.Env, experience: Experience | None = None):
-        super().__init__(env)
-        self.experience: Experience = {} if experience is None else experience
-
-    def step(self, action):
-        task = self.env
-        state = task.state
-        obs, reward, terminated, truncated, info = task.step(action)
-        transition = Transition(state, task.action_names[int(action)], task.state,
-                                float(reward), bool(terminated))
-        self.experience.setdefault(task.layout_id, Counter())[transition] += 1
-        return obs, reward, terminated, truncated, info
-
-
-def merge_experience(parts: Iterable[Experience]) -> Experience:
-    merged: Experience = {}
-    for part in parts:
-        for layout_id, counts in part.items():
-            merged.setdefault(layout_id, Counter()).update(counts)
-    return merged
+from xar_pipeline.types import Transition
 
 
 def save_experience(experience: Experience, path: str | Path) -> Path:
@@ -94,30 +60,3 @@ def load_experience(path: str | Path) -> Experience:
 
 def _sort_key(t: Transition):
     return (t.state, t.action, t.next_state, t.reward, t.terminated)
-
-
-def explore(
-    env: ExperienceRecorder,
-    policy: Policy,
-    layout: Any,
-    min_transitions: int,
-    max_episodes: int,
-    seed: int,
-) -> int:
-    """Top up the experience of one layout with episodes of the learning (stochastic) policy.
-
-    Runs episodes in ``layout`` until the recorder holds ``min_transitions`` steps of it or
-    ``max_episodes`` episodes were run; returns the number of episodes run.
-    """
-    rng = np.random.default_rng(seed)
-    layout_id = layout.layout_id
-    episodes = 0
-    while (sum(env.experience.get(layout_id, Counter()).values()) < min_transitions
-           and episodes < max_episodes):
-        obs, _ = env.reset(seed=int(rng.integers(2**31)), options={"layout": layout})
-        done = False
-        while not done:
-            obs, _, terminated, truncated, _ = env.step(choose_action(policy, obs, rng))
-            done = terminated or truncated
-        episodes += 1
-    return episodes

@@ -1,10 +1,10 @@
 """The grid world's figures (the talk's heatmaps, the agreement scatter) and its sections of
-``report.html``, from the runner's typed results."""
+``report.html``, from the typed results (:mod:`.results`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Iterable
+from typing import Iterable
 
 import numpy as np
 
@@ -12,10 +12,8 @@ from xar_pipeline.envs.gridworld import ACTION_NAMES, DIRECTIONS, GridWorld
 from xar_pipeline.present.plots import action_grid_heatmap, agreement_scatter
 from xar_pipeline.present.report import Section, paragraph, strip, table
 from xar_pipeline.present.tabular import WhyWhyNot
-
-if TYPE_CHECKING:
-    from xar_pipeline.studies.gridworld.manifest import GridManifest
-    from xar_pipeline.studies.gridworld.run import Success, TaskResult
+from xar_pipeline.studies.gridworld.manifest import GridManifest
+from xar_pipeline.studies.gridworld.results import Success, TaskResult
 
 #: (file name, title, colour range or None for the data's, colour map, number format); the
 #: file name is the table's

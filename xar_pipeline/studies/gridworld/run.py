@@ -18,7 +18,8 @@ stochastic grid world):
 
 Then write ``results.json`` and ``report.html``. Nothing is reused on a rerun: the whole run
 takes seconds. :func:`train` and :func:`success` are public: a benchmark that wants the
-study's own estimates over seeds calls them with a manifest.
+study's own estimates over seeds calls them with a manifest. What the stages hand on, and the
+typed results, are in :mod:`.results`.
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections import Counter
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
@@ -36,7 +36,6 @@ from xar_pipeline.agents.tabular import Step, TabularAgent, run_episode
 from xar_pipeline.envs.gridworld import (
     ACTION_NAMES,
     DIRECTIONS,
-    GridWorld,
     GridWorldEnv,
     state_label,
 )
@@ -56,84 +55,21 @@ from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.studies.gridworld import report
 from xar_pipeline.studies.gridworld.manifest import GRID_TASKS, ExplainConfig, GridManifest
+from xar_pipeline.studies.gridworld.results import (
+    METHODS,
+    Evaluation,
+    Success,
+    TaskResult,
+    Trained,
+    acting_rows,
+)
 from xar_pipeline.world_model import build_world_model, enumerate_world_model, save_world_models
 
-#: the talk's three estimates of the probability of success
-METHODS = ("memory", "learning", "introspection")
 #: each task's seeds, in this order below its branch of the root seed (:func:`seeds`)
 SEEDS = ("agent", "env", "evaluate")
 VOCABULARY = tabular.Vocabulary(
     ACTION_NAMES, {name: ActionWords(f"move {d}", f"moved {d}", f"moving {d}")
                    for name, d in zip(ACTION_NAMES, DIRECTIONS)}, "reaching the goal")
-
-Cell = tuple[int, int]
-
-
-# -- what the stages hand on --------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Trained:
-    """What one task's training left: the agent, both estimators and the experience."""
-
-    task: str
-    world: GridWorld
-    agent: TabularAgent
-    memory: MemoryBased
-    learning: LearningBased
-    experience: Counter
-
-    @property
-    def tried(self) -> np.ndarray:
-        """``(n_states, n_actions)``: the pairs taken at least once while learning."""
-        return self.memory.taken > 0
-
-
-@dataclass(frozen=True)
-class Success:
-    """Every ``(n_states, n_actions)`` table the results and figures show, by name (``METHODS``,
-    ``exact``, ``q_values``, ``softmax``, ``n_transitions``), and how the methods agree over the
-    pairs tried: learning- and introspection-based against memory-based (``comparison``),
-    each against the exact values (``against_exact``)."""
-
-    tables: Mapping[str, np.ndarray]
-    tried: np.ndarray
-    comparison: Mapping[str, dict]
-    against_exact: Mapping[str, dict]
-
-    def to_dict(self, world: GridWorld) -> dict:
-        def table(name: str, mask: np.ndarray | None = self.tried) -> dict:
-            return tabular.labelled_table(self.tables[name], acting_rows(world), ACTION_NAMES,
-                                          mask)
-
-        return {**{name: table(name) for name in (*METHODS, "exact", "q_values")},
-                "softmax": table("softmax", None), "n_transitions": table("n_transitions"),
-                "introspection_sigma": world.slip,
-                "comparison": dict(self.comparison), "against_exact": dict(self.against_exact)}
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """The final softmax policy on fresh episodes, without learning."""
-
-    success_rate: float
-    mean_return: float
-    n_episodes: int
-
-
-@dataclass(frozen=True)
-class TaskResult:
-    """One task's results, as ``results.json`` and the report show them."""
-
-    task: str
-    world: GridWorld
-    training_episodes: int
-    evaluation: Evaluation
-    greedy_actions: Mapping[str, str]
-    success: Success
-    world_models: Mapping
-    explanations: tuple[tuple[Cell, tabular.WhyWhyNot], ...]
-    panels: Mapping[str, Path]
-
 
 # -- the runner ---------------------------------------------------------------------------------
 
@@ -284,12 +220,6 @@ def pooled_policy(tasks: Mapping[str, TaskResult]) -> dict:
             "greedy_actions": {t: dict(r.greedy_actions) for t, r in tasks.items()},
             "tasks": {t: {**dataclasses.asdict(r.evaluation),
                           "training_episodes": r.training_episodes} for t, r in tasks.items()}}
-
-
-def acting_rows(world: GridWorld) -> dict[str, int]:
-    """Cell name -> state index, over the cells the agent acts in (not terminal), in the
-    world's order: the rows of the ``success`` tables."""
-    return {state_label(c): world.index_of(c) for c in world.cells() if not world.is_terminal(c)}
 
 
 def summary(tasks) -> tuple[str, ...]:

@@ -11,7 +11,6 @@ from xar_pipeline.agents.ppo_config import TrainingConfig, check_training
 from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
 from xar_pipeline.envs.keydoor import (
     OBSERVATION_MODES,
-    KeyDoorEnv,
     KeyDoorLayout,
     count_placements,
     keydoor_spaces,
@@ -80,23 +79,6 @@ class Manifest(ManifestBase):
     def layout(self, scenario: ScenarioConfig) -> KeyDoorLayout:
         return KeyDoorLayout(self.env.size, scenario.layout.keys, scenario.layout.door,
                              scenario.layout.agent)
-
-    def make_env(self, layouts: list[KeyDoorLayout]) -> KeyDoorEnv:
-        """The env of the manifest, drawing one of ``layouts`` at each reset."""
-        return KeyDoorEnv(size=self.env.size, layouts=layouts, observation=self.env.observation,
-                          max_steps=self.env.max_steps)
-
-    def make_rollouts(self, layouts: list[KeyDoorLayout], n: int):
-        """``n`` episodes of the env side by side, stepped as arrays (evaluation, Monte Carlo)."""
-        from xar_pipeline.envs.keydoor_batch import KeyDoorBatch  # SB3 and torch: a run only
-
-        return KeyDoorBatch(layouts, n, self.env.observation, self.env.max_steps)
-
-    def make_vec_env(self, layouts: list[KeyDoorLayout], n_envs: int):
-        """PPO's training env: ``n_envs`` copies stepped as arrays, recording experience."""
-        from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
-
-        return KeyDoorVecEnv(layouts, n_envs, self.env.observation, self.env.max_steps)
 
     def spaces(self):
         """The env's observation and action spaces (a policy from elsewhere must have them)."""

@@ -12,6 +12,7 @@ from xar_pipeline.agents.policy_file import PolicyConfig, read_policy
 from xar_pipeline.agents.ppo_config import TrainingConfig, check_training
 from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
 from xar_pipeline.errors import LayoutError, ManifestError, QueryError
+from xar_pipeline.evaluation import EvaluationConfig
 from xar_pipeline.importance import ImportanceConfig
 from xar_pipeline.user_model import UserModelConfig
 
@@ -79,50 +80,18 @@ class MiniGridManifest(ManifestBase):
     importance: ImportanceConfig | None = ImportanceConfig()
     user_model: UserModelConfig = UserModelConfig()
     scenarios: tuple[ScenarioConfig, ...] = ()
+    evaluation: EvaluationConfig | None = None   # simulated observers of question 1
 
     def layout(self, scenario: ScenarioConfig):
         from xar_pipeline.envs.minigrid_world import MiniGridLayout
 
         return MiniGridLayout(scenario.env_seed, scenario.agent)
 
-    def train_layouts(self) -> list:
-        """Env seeds 0 .. train_seeds - 1, then the scenarios' layouts (always trained on:
-        their learned world models come from that experience)."""
-        from xar_pipeline.envs.minigrid_world import MiniGridLayout
-
-        layouts = [MiniGridLayout(seed) for seed in range(self.env.train_seeds)]
-        return layouts + [self.layout(s) for s in self.scenarios
-                          if s.agent is not None or s.env_seed >= self.env.train_seeds]
-
-    def held_out_layouts(self) -> list:
-        """The held-out seeds after the training ones, less any a scenario trains on."""
-        from xar_pipeline.envs.minigrid_world import MiniGridLayout
-
-        first, scenario_seeds = self.env.train_seeds, {s.env_seed for s in self.scenarios}
-        return [MiniGridLayout(seed) for seed in range(first, first + self.env.held_out_seeds)
-                if seed not in scenario_seeds]
-
-    def make_env(self, layouts: list):
-        """The env of the manifest, drawing one of ``layouts`` at each reset."""
-        from xar_pipeline.envs.minigrid_world import MiniGridTask
-
-        return MiniGridTask(self.env.name, layouts, self.env.kwargs)
-
-    def make_rollouts(self, layouts: list, n: int):
-        """``n`` episodes of the env side by side (evaluation, Monte Carlo)."""
-        from xar_pipeline.agents.evaluate import EnvRollouts
-
-        return EnvRollouts([self.make_env(layouts) for _ in range(n)])
-
-    def make_vec_env(self, layouts: list, n_envs: int):
-        """PPO's training env: ``n_envs`` copies in one process, recording experience."""
-        from xar_pipeline.agents.ppo import RecordedVecEnv  # SB3 and torch: a run only
-
-        return RecordedVecEnv(lambda: self.make_env(layouts), n_envs)
-
     def spaces(self) -> tuple[spaces.Box, spaces.Discrete]:
         """The egocentric image MiniGrid's ``ImgObsWrapper`` gives, and the env's actions."""
-        env = self.make_env([])
+        from xar_pipeline.envs.minigrid_world import MiniGridTask
+
+        env = MiniGridTask(self.env.name, [], self.env.kwargs)
         try:
             return env.observation_space, env.action_space
         finally:

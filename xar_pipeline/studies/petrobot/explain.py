@@ -30,7 +30,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from xar_pipeline.agents.tabular import Step, TabularAgent
-from xar_pipeline.envs.aibo import Preferences, Survival
+from xar_pipeline.envs.petrobot import Preferences, Survival
 from xar_pipeline.importance.removal import removal_importance
 from xar_pipeline.importance.success import LearningBased, MemoryBased, exact_success
 from xar_pipeline.present import tabular

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 from xar_pipeline.agents.tabular import TabularConfig
 from xar_pipeline.config import ManifestBase, unique_names
-from xar_pipeline.envs.aibo import SimulatedUser, Survival
+from xar_pipeline.envs.petrobot import SimulatedUser, Survival
 from xar_pipeline.errors import ManifestError
 
 

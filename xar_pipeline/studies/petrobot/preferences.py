@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from xar_pipeline.agents.tabular import TabularAgent, run_episode
-from xar_pipeline.envs.aibo import (
+from xar_pipeline.envs.petrobot import (
     BEHAVIOURS,
     NOT_ACTING,
     PreferenceEnv,
@@ -145,7 +145,7 @@ def user_sessions(manifest: PreferenceManifest, mdp: Preferences, agent_seed: in
     """The learning sessions (semi-random, learning) and the exploiting one (softmax at the
     exploit temperature, not learning), each until the user's time is up. Returns what
     training left and every session's ``sessions`` entry (dicts, as
-    benchmarks/aibo_preferences.py reads them; :meth:`Session.from_dict` types them)."""
+    benchmarks/petrobot_preferences.py reads them; :meth:`Session.from_dict` types them)."""
     cfg = manifest.agent
     env = PreferenceEnv(mdp, session_seconds=60.0 * manifest.env.session_minutes,
                         ignored_seconds=manifest.env.ignored_seconds)

@@ -8,7 +8,7 @@ from typing import Sequence
 
 import numpy as np
 
-from xar_pipeline.envs.aibo import (
+from xar_pipeline.envs.petrobot import (
     BEHAVIOURS,
     CHARGING,
     FULL,

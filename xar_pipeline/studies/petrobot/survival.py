@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from xar_pipeline.agents.tabular import TabularAgent, run_episode
-from xar_pipeline.envs.aibo import (
+from xar_pipeline.envs.petrobot import (
     CHARGING,
     DEAD,
     FULL,
@@ -127,7 +127,7 @@ def train(manifest: SurvivalManifest, agent_seed: int, env_seed: int) -> tuple[T
     """``agent.episodes`` episodes from P9, alpha lowered on the schedule; the estimators see
     a battery cycle end when the robot reaches the charger alive (success) or dies. Returns
     what training left, at the acting temperature, and its ``policy.training`` entry (a dict,
-    as benchmarks/aibo_survival.py reads it; :meth:`Training.from_dict` types it)."""
+    as benchmarks/petrobot_survival.py reads it; :meth:`Training.from_dict` types it)."""
     mdp, cfg = manifest.env.mdp(), manifest.agent
     env = SurvivalEnv(mdp, max_steps=manifest.env.max_steps)
     trained = Trained.start(TabularAgent(mdp.n_states, len(SURVIVAL_ACTIONS), cfg, agent_seed),

@@ -25,7 +25,7 @@ from xar_pipeline.run.training import (
     policy_record,
 )
 
-SCRIPT = Path(__file__).parents[1] / "docs" / "train_elsewhere.py"
+SCRIPT = Path(__file__).parents[3] / "docs" / "train_elsewhere.py"
 #: the tiny manifest, explaining instead of training; no Monte Carlo check and no observers,
 #: so that the run takes a few seconds whatever the tiny policy's plan
 EXPLAIN = {**{k: v for k, v in TINY.items() if k not in ("training", "evaluation")},

@@ -1,14 +1,25 @@
-"""The sections of ``report.html`` for a key/door run, built from its typed results."""
+"""``report.html`` for a run of the scenario pipeline, any world: an overview the study writes,
+then per scenario its room, the user model, the scenes and the six conditions, then the
+simulated observers' tables."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from xar_pipeline.envs.keydoor import KeyDoorLayout
+from xar_pipeline.evaluation import Evaluation
+from xar_pipeline.evaluation.tables import report_sections as evaluation_sections
 from xar_pipeline.present.conditions import CONDITIONS
-from xar_pipeline.present.report import Section, cards, figure, paragraph, strip, table
-from xar_pipeline.studies.keydoor.results import ScenarioResult
+from xar_pipeline.present.report import (
+    Section,
+    cards,
+    figure,
+    paragraph,
+    strip,
+    table,
+    write_report,
+)
+from xar_pipeline.scenario.results import ScenarioResult
 from xar_pipeline.types import Scene
 
 CONDITION_TITLES = {
@@ -26,23 +37,20 @@ USER_MODEL_METHODS = (("cav", "Graph2Vec + CAV (the paper's)"),
                       ("and_search", "AND-search baseline"))
 
 
-def keydoor_sections(policy: Mapping, timings: Mapping[str, float],
-                     scenarios: Sequence[ScenarioResult], out: Path) -> list[Section]:
-    """Overview, then per scenario: the room, the user model, the scenes, the six conditions."""
+def write_scenario_report(out: Path, name: str, overview: Sequence[str],
+                          timings: Mapping[str, float], scenarios: Sequence[ScenarioResult],
+                          evaluation: Evaluation | None, note: str) -> Path:
+    """``out/report.html``: the ``overview`` blocks (the study's paragraphs on its world and
+    policy), the stage timings, ``note`` (what the panels show), then every scenario and
+    the simulated observers' tables."""
     sections = [Section("Overview", [
-        paragraph(f"Policy on {policy['n_layouts']} held-out rooms ({policy['n_episodes']} "
-                  f"episodes): success {policy['success_rate']:.1%} sampling its actions, "
-                  f"{policy['greedy']['success_rate']:.1%} greedy; mean return "
-                  f"{policy['mean_return']:.3f}."),
-        table(["stage", "seconds"], [(k, float(v)) for k, v in timings.items()], 2),
-        paragraph("Panels show only what a scene is about; tinted cells are where that change "
-                  "is possible in the robot's learned world model; a red cross marks a key or "
-                  "door that the user's map has and the robot's model of the room does not.",
-                  "note"),
-    ])]
+        *overview, table(["stage", "seconds"], [(k, float(v)) for k, v in timings.items()], 2),
+        paragraph(note, "note")])]
     for scenario in scenarios:
         sections.extend(scenario_sections(scenario, out))
-    return sections
+    if evaluation is not None:
+        sections.extend(evaluation_sections(evaluation))
+    return write_report(out / "report.html", f"xar: {name}", sections)
 
 
 #: the importance measures of the scenes, as the scene table heads them
@@ -76,11 +84,7 @@ def user_model_table(scenario: ScenarioResult) -> str:
     user = scenario.user_model
 
     def room(layout) -> str:
-        if layout is None:
-            return "none"
-        if isinstance(layout, KeyDoorLayout):
-            return f"keys {[list(k) for k in layout.keys]}, door {list(layout.door)}"
-        return layout.describe()  # a MiniGrid room with one object elsewhere
+        return "none" if layout is None else layout.describe()
 
     estimates = [(label + (" (the one used)" if key == user.method else ""),
                   room(user.by_method[key].room), "yes" if user.by_method[key].correct else "no")

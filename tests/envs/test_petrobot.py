@@ -6,7 +6,7 @@ import gymnasium
 import numpy as np
 import pytest
 
-from xar_pipeline.envs.aibo import (
+from xar_pipeline.envs.petrobot import (
     BEHAVIOURS,
     CHARGE,
     CHARGING,

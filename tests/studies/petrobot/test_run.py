@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xar_pipeline.envs.aibo import (
+from xar_pipeline.envs.petrobot import (
     BEHAVIOURS,
     CHARGING,
     DEAD,
@@ -34,7 +34,7 @@ from xar_pipeline.world_model import load_world_model
 
 from tests.cli import xar
 
-EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+EXPERIMENTS = Path(__file__).resolve().parents[3] / "experiments"
 PAPER_TABLE = {"9": "play", "8": "play", "7": "play", "6": "play", "5": "play", "4": "play",
                "3": "charge", "2": "charge", "1": "charge", "0": "play"}
 TINY_SURVIVAL = """name: tiny-survival
@@ -70,7 +70,7 @@ def without_timings(results: dict) -> dict:
 @pytest.fixture(scope="module")
 def survival(tmp_path_factory):
     """The manifest's seed and the paper's budget (2000 episodes); a short evaluation."""
-    manifest = load_manifest(EXPERIMENTS / "aibo_survival.yaml")
+    manifest = load_manifest(EXPERIMENTS / "petrobot_survival.yaml")
     manifest = dataclasses.replace(manifest, agent=dataclasses.replace(manifest.agent,
                                                                        eval_episodes=3))
     return run_experiment(manifest, tmp_path_factory.mktemp("survival"), log=lambda m: None)
@@ -78,9 +78,9 @@ def survival(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def preferences(tmp_path_factory):
-    """experiments/aibo_preferences.yaml as a user runs it, in a subprocess."""
+    """experiments/petrobot_preferences.yaml as a user runs it, in a subprocess."""
     out = tmp_path_factory.mktemp("preferences")
-    done = xar("run", EXPERIMENTS / "aibo_preferences.yaml", "--out", out)
+    done = xar("run", EXPERIMENTS / "petrobot_preferences.yaml", "--out", out)
     assert done.returncode == 0, done.stderr
     return out, json.loads((out / "results.json").read_text()), done
 
@@ -187,7 +187,7 @@ def test_recovery_over_many_seeds():
     """Not one lucky seed: each user's favourite is recovered in most of 40 seeds (about 90%
     with these settings; a learner that did not learn would hit a 3-behaviour sequence about
     one time in 24)."""
-    manifest = load_manifest(EXPERIMENTS / "aibo_preferences.yaml")
+    manifest = load_manifest(EXPERIMENTS / "petrobot_preferences.yaml")
     for user in manifest.users:
         hits = 0
         for seed in range(40):
@@ -201,7 +201,7 @@ def test_recovery_over_many_seeds():
 def test_same_manifest_same_results(tmp_path, preferences):
     # Across processes: the subprocess's run and this one.
     out, results, _ = preferences
-    again = run_experiment(load_manifest(EXPERIMENTS / "aibo_preferences.yaml"),
+    again = run_experiment(load_manifest(EXPERIMENTS / "petrobot_preferences.yaml"),
                            tmp_path / "again", log=lambda m: None)
     assert without_timings(again.results) == without_timings(results)
     manifest = tmp_path / "tiny.yaml"
@@ -251,8 +251,9 @@ def test_bad_manifests_get_one_line(tmp_path):
         bad.write_text(f"name: x\n{text}\n")
         with pytest.raises(ManifestError, match=re.escape(message)):
             load_manifest(bad)
-    for name in ("aibo_survival", "aibo_preferences"):
-        assert load_manifest(EXPERIMENTS / f"{name}.yaml").env.id == name
+    for name, env_id in (("petrobot_survival", "aibo_survival"),
+                         ("petrobot_preferences", "aibo_preferences")):
+        assert load_manifest(EXPERIMENTS / f"{name}.yaml").env.id == env_id
 
 
 def test_the_pet_robot_answers_in_its_own_words_through_the_tabular_explainer():

@@ -98,7 +98,7 @@ def test_same_seed_gives_the_same_results(grid_run, tmp_path):
 
 
 def test_the_experiment_manifest_is_valid():
-    manifest = load_manifest(Path(__file__).parents[1] / "experiments" / "cruz_gridworld.yaml")
+    manifest = load_manifest(Path(__file__).parents[3] / "experiments" / "gridworld.yaml")
     assert manifest.env.id == "gridworld" and manifest.tasks == ("deterministic", "stochastic")
 
 

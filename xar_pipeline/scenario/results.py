@@ -1,27 +1,35 @@
-"""The key/door study's results, typed: what the stages hand each other, what ``results.json``
-holds (``to_dict``) and what reads it back (``from_dict``: the simulated observers, the
-report, benchmarks on a finished run folder)."""
+"""A scenario's results, typed, for every world: what the stages hand each other, what
+``results.json`` holds (``to_dict``) and what reads it back (``from_dict``, given the world
+that wrote it: the simulated observers, the report, ``xar study``, benchmarks on a finished
+run folder).
+
+Layouts and user maps are the world's own values (:class:`~xar_pipeline.world.Layout`,
+:class:`~xar_pipeline.world.UserMap`); these types only hold them and ask the world to read
+them back.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
-from xar_pipeline.envs.keydoor import Cell, KeyDoorLayout
 from xar_pipeline.present.conditions import Choice
 from xar_pipeline.types import Scene
-from xar_pipeline.user_model import Query
+from xar_pipeline.user_model.cav import Query
 
+if TYPE_CHECKING:
+    from xar_pipeline.world import Layout, UserMap, World
 
-def _layout(data: Mapping[str, Any] | None) -> KeyDoorLayout | None:
-    return None if data is None else KeyDoorLayout.from_dict(data)
+#: the user-model estimates results.json keeps, in the order the report lists them
+METHODS = ("cav", "posterior", "and_search")
+Cell = tuple[int, int]
 
 
 @dataclass(frozen=True)
 class MapEstimate:
     """One method's guess of the user's map, and whether it is the true one."""
 
-    room: KeyDoorLayout | None  # None: the method found no candidate
+    room: UserMap | None  # None: the method found no candidate
     correct: bool
 
     def to_dict(self) -> dict[str, Any]:
@@ -29,8 +37,8 @@ class MapEstimate:
                 "correct": self.correct}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "MapEstimate":
-        return cls(_layout(data["estimated"]), data["correct"])
+    def from_dict(cls, data: Mapping[str, Any], world: World) -> MapEstimate:
+        return cls(world.read_map(data["estimated"]), data["correct"])
 
 
 @dataclass(frozen=True)
@@ -38,7 +46,7 @@ class UserModelResult:
     """Stage 2 for one scenario: the true map, the estimate the study uses (``method``'s) and
     every method's beside it."""
 
-    true: KeyDoorLayout
+    true: UserMap
     method: str
     family: str
     n_candidates: int
@@ -56,12 +64,11 @@ class UserModelResult:
                 **{name: e.to_dict() for name, e in self.by_method.items()}}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "UserModelResult":
-        methods = ("cav", "posterior", "and_search")
-        return cls(KeyDoorLayout.from_dict(data["true"]), data["method"], data["family"],
+    def from_dict(cls, data: Mapping[str, Any], world: World) -> UserModelResult:
+        return cls(world.read_map(data["true"]), data["method"], data["family"],
                    data["n_candidates"],
                    tuple(Query(tuple(q["state"]), q["action"]) for q in data["queries"]),
-                   {name: MapEstimate.from_dict(data[name]) for name in methods})
+                   {name: MapEstimate.from_dict(data[name], world) for name in METHODS})
 
 
 @dataclass(frozen=True)
@@ -79,17 +86,18 @@ class ConditionResult:
                 "crossed": [list(cell) for cell in self.crossed]}
 
     @classmethod
-    def from_dict(cls, condition: str, data: Mapping[str, Any]) -> "ConditionResult":
+    def from_dict(cls, condition: str, data: Mapping[str, Any]) -> ConditionResult:
         return cls(Choice.from_dict(condition, data), data["text"], tuple(data["panels"]),
                    tuple(tuple(cell) for cell in data["crossed"]))
 
 
 @dataclass(frozen=True)
 class ScenarioResult:
-    """Everything the study found for one scenario (``results.json["scenarios"][i]``)."""
+    """Everything the pipeline found for one scenario (``results.json["scenarios"][i]``)."""
 
     id: str
-    layout: KeyDoorLayout  # the room with the query state as the agent's start
+    layout: Layout  # the room with the query state as the agent's start
+    room_id: str    # the key of its world models in the run folder
     queries: tuple[str, ...]
     locations: dict[str, Cell]
     start_image: str
@@ -97,12 +105,8 @@ class ScenarioResult:
     scenes: tuple[Scene, ...] | None = None  # None: the importance stage did not run
     conditions: dict[str, ConditionResult] | None = None  # None: no scenes to explain
 
-    @property
-    def room(self) -> KeyDoorLayout:
-        return self.layout.room
-
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "layout_id": self.room.layout_id, "layout": self.layout.to_dict(),
+        return {"id": self.id, "layout_id": self.room_id, "layout": self.layout.to_dict(),
                 "query": list(self.queries), "target": "the goal",
                 "locations": {k: list(v) for k, v in self.locations.items()},
                 "start_image": self.start_image,
@@ -113,11 +117,12 @@ class ScenarioResult:
                    if self.conditions is not None else {})}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "ScenarioResult":
+    def from_dict(cls, data: Mapping[str, Any], world: World) -> ScenarioResult:
         user, scenes, conditions = (data.get(k) for k in ("user_model", "scenes", "conditions"))
-        return cls(data["id"], KeyDoorLayout.from_dict(data["layout"]), tuple(data["query"]),
-                   {k: tuple(v) for k, v in data["locations"].items()}, data["start_image"],
-                   None if user is None else UserModelResult.from_dict(user),
+        return cls(data["id"], world.read_layout(data["layout"]), data["layout_id"],
+                   tuple(data["query"]), {k: tuple(v) for k, v in data["locations"].items()},
+                   data["start_image"],
+                   None if user is None else UserModelResult.from_dict(user, world),
                    None if scenes is None else tuple(Scene.from_dict(s) for s in scenes),
                    None if conditions is None else {
                        name: ConditionResult.from_dict(name, c) for name, c in conditions.items()})

@@ -3,13 +3,13 @@ much longer the exploiting session's episodes are than the learning sessions', o
 
 Each seed runs the runner's own sessions (two semi-random learning sessions with Q-learning,
 alpha 0.5, gamma 0.8, then one exploiting session at a low temperature) for the three users of
-``experiments/aibo_preferences.yaml``, with that manifest's settings, and reads the favourite
-sequence from the learnt Q-values. Printed: per user, the share of seeds recovered (with a 95%
-Wilson interval); the share of seeds where all users are; the median and 10-90% range of the
-ratio of mean exploiting to mean learning episode length; and, with ``--minutes``, the same for
-other session lengths (``--alpha``: for another learning rate).
+``experiments/petrobot_preferences.yaml``, with that manifest's settings, and reads the
+favourite sequence from the learnt Q-values. Printed: per user, the share of seeds recovered
+(with a 95% Wilson interval); the share of seeds where all users are; the median and 10-90%
+range of the ratio of mean exploiting to mean learning episode length; and, with
+``--minutes``, the same for other session lengths (``--alpha``: for another learning rate).
 
-Run: ``.venv/bin/python benchmarks/aibo_preferences.py`` (a few seconds for 200 seeds);
+Run: ``.venv/bin/python benchmarks/petrobot_preferences.py`` (a few seconds for 200 seeds);
 ``--ray [--cpus N] [--address HOST:PORT]`` runs the seeds as Ray tasks (``xar sweep``'s
 engine): the same numbers, though at a few milliseconds a seed Ray's start costs more than it
 saves here.
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from xar_pipeline.envs.aibo import BEHAVIOURS, Preferences, running
+from xar_pipeline.envs.petrobot import BEHAVIOURS, Preferences, running
 from xar_pipeline.run import load_manifest
 from xar_pipeline.sweep.tasks import add_ray_options, map_seeds
 from xar_pipeline.studies.petrobot.preferences import (
@@ -33,7 +33,7 @@ from xar_pipeline.studies.petrobot.preferences import (
     user_sessions,
 )
 
-MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "aibo_preferences.yaml"
+MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "petrobot_preferences.yaml"
 
 
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:

@@ -21,7 +21,7 @@ from xar_pipeline.run import parse_manifest
 from xar_pipeline.run.training import TRAINING_MARKER
 from xar_pipeline.present.conditions import CONDITIONS
 
-SCRIPT = Path(__file__).parents[1] / "docs" / "train_elsewhere.py"
+SCRIPT = Path(__file__).parents[3] / "docs" / "train_elsewhere.py"
 ENV = "MiniGrid-Empty-Random-5x5-v0"
 #: a small run: few seeds and episodes, no Monte Carlo check, a small SHAP background
 SMALL = {"name": "mg-small", "seed": 0,

@@ -1,12 +1,15 @@
-"""Questions to a finished key/door run: the stages of the study, run for one question.
+"""Questions to a finished run of the scenario pipeline, any world (the key/door room, a
+MiniGrid env): the stages of the study, run for one question.
 
-:class:`KeyDoorAsker` loads what the run left (its manifest from ``results.json``, the policy
-in ``policy.zip``, the learned world models) once; each :meth:`~KeyDoorAsker.ask` then
+:class:`ScenarioAsker` loads what the run left (its manifest from ``results.json``, the policy
+in ``policy.zip``, the learned world models) once and builds the run's world
+(:class:`~xar_pipeline.world.World`); each :meth:`~ScenarioAsker.ask` then
 
-1. reads the question in the scenario's room (:func:`~xar_pipeline.ask.questions.parse_question`);
+1. reads the question in the scenario's room, in the world's query grammar
+   (:func:`~xar_pipeline.ask.questions.parse_question`);
 2. adds what it says the user expected to the session's queries (kept in
    ``RUN/ask/<session>/session.json``) and estimates the user's map from all of them, the
-   candidates embedded once per scenario (:class:`~xar_pipeline.user_model.CandidateMaps`);
+   world's candidate maps embedded once per scenario (``world.user_maps``);
 3. plans from the question's state with the robot's policy;
 4. finds each step's action concept and importance, exactly on the room's ideal world model
    (no Monte Carlo check: an answer is meant to come in under a second);
@@ -29,28 +32,17 @@ from pathlib import Path
 from typing import Any, Iterator
 
 from xar_pipeline._files import write_json
-from xar_pipeline.agents.evaluate import RememberedPolicy, plan
-from xar_pipeline.ask.questions import AskError, Question, parse_question
+from xar_pipeline.agents.evaluate import RememberedPolicy
+from xar_pipeline.ask.questions import AskError, Question, parse_question, question_text
 from xar_pipeline.config import FILE_NAME
-from xar_pipeline.envs.keydoor import (
-    ACTION_NAMES,
-    DIRECTION_NAMES,
-    KeyDoorDynamics,
-    KeyDoorLayout,
-    ahead_of,
-    cell_at,
-    state_label,
-)
+from xar_pipeline.envs.keydoor import DIRECTION_NAMES
 from xar_pipeline.errors import XarError, shown
 from xar_pipeline.importance import explain_plan
-from xar_pipeline.present import explain_scenario
 from xar_pipeline.present.conditions import CONDITIONS
 from xar_pipeline.run.seeds import Seeds, derive
+from xar_pipeline.scenario.pipeline import RoomWorldModels, explain_conditions, plan_or_warn
 from xar_pipeline.settings import process_settings
-from xar_pipeline.studies.keydoor.run import SEEDS
-from xar_pipeline.studies.keydoor.views import model_view, scenario_rewards, subjective_view
-from xar_pipeline.user_model import CandidateMaps
-from xar_pipeline.world_model import enumerate_world_model, load_world_model
+from xar_pipeline.world_model import load_world_model
 
 ASK_FOLDER = "ask"
 SESSION_FILE = "session.json"
@@ -75,6 +67,8 @@ class Answer:
     conditions: dict
     user_model: dict | None
     seconds: float
+    state_label: str = ""
+    plan_words: tuple[str, ...] = ()
 
     @property
     def sentence(self) -> str:
@@ -90,34 +84,34 @@ class Answer:
         lines += [f"{name}: {found['text']}" for name, found in self.conditions.items()
                   if name != self.condition]
         if self.user_model is not None:
-            found = self.user_model["estimate"]
             lines.append(f"your map, as I estimate it ({self.user_model['method']}, from the "
                          f"{len(self.user_model['queries'])} question(s) of session "
-                         f"{self.session!r} that said what you expected here): keys at "
-                         f"{found['keys']}, door at {found['door']}"
+                         f"{self.session!r} that said what you expected here): "
+                         f"{self.user_model['estimate_words']}"
                          + (" (the room as it is)" if self.user_model["same_as_robot"] else ""))
         return lines
 
     def to_dict(self) -> dict[str, Any]:
         return {"question": self.question.text, "kind": self.question.kind,
-                "state": list(self.question.state), "state_label": state_label(
-                    self.question.state), "action": self.question.action,
+                "state": list(self.question.state), "state_label": self.state_label,
+                "action": self.question.action,
                 "rather_than": self.question.rather_than, "scenario": self.scenario,
                 "session": self.session, "number": self.number, "condition": self.condition,
                 "sentence": self.sentence, "direct": self.direct,
                 "plan": [{"state": list(t.state), "action": t.action,
-                          "next_state": list(t.next_state)} for t in self.plan],
+                          "next_state": list(t.next_state), "words": words}
+                         for t, words in zip(self.plan, self.plan_words)],
                 "scenes": [s.to_dict() for s in self.scenes], "conditions": self.conditions,
                 "user_model": self.user_model, "seconds": self.seconds}
 
 
-class KeyDoorAsker:
-    """A finished key/door run folder, ready for questions."""
+class ScenarioAsker:
+    """A finished run folder of the scenario pipeline (any world), ready for questions."""
 
     conditions = CONDITIONS
 
     def __init__(self, run: Path, results: dict):
-        from xar_pipeline.run.registry import parse_manifest
+        from xar_pipeline.run.registry import parse_manifest, world_of
 
         self.run, self.name = run, run.name
         data = dict(results["manifest"])
@@ -131,12 +125,16 @@ class KeyDoorAsker:
                            ) from None
         if not self.manifest.scenarios:
             raise AskError(f"{run}: the run has no scenario, so no room to ask about")
+        self.world = world_of(self.manifest)
+        # the run's own seeds, stage by stage: asked from a scenario's query state, the robot
+        # plans and explains as the run did
+        self.seeds = Seeds(self.manifest.seed, _study_seeds(self.manifest.env.id))
         # a fixed policy asked again and again about the few states of one room (a plan's
         # sampled tries revisit them): each observation computed once, for every question
-        self.agent = RememberedPolicy(_load_agent(self.manifest, run / "policy.zip", algorithm))
+        self.agent = RememberedPolicy(_load_agent(self.world, run / "policy.zip", algorithm))
         self._scenarios = {s.id: s for s in self.manifest.scenarios}
         self.scenarios = tuple(self._scenarios)
-        self._candidates: dict[str, CandidateMaps] = {}
+        self._maps: dict[str, Any] = {}
         self._learned: dict[str, Any] = {}
         self._ideal: dict[str, Any] = {}
         self._entries = results.get("world_models", {})
@@ -146,15 +144,19 @@ class KeyDoorAsker:
     def room(self, scenario: str | None = None) -> dict[str, Any]:
         """The scenario's room as the ask page draws it."""
         spec = self._scenario(scenario)
-        layout = self.manifest.layout(spec)
-        room, start = layout.room, layout.start_states()[0]
-        cells = [[cell_at(room, start, x, y).replace("empty", "floor") for x in range(room.size)]
-                 for y in range(room.size)]
         return {"run": self.name, "scenario": spec.id, "scenarios": list(self.scenarios),
-                "size": room.size, "cells": cells, "start": list(start[:3]),
-                "actions": list(ACTION_NAMES), "directions": list(DIRECTION_NAMES),
+                **self.world.page_room(self.world.scenario_layout(spec)),
+                "actions": list(self.world.action_names), "directions": list(DIRECTION_NAMES),
                 "conditions": list(self.conditions),
                 "locations": {k: list(v) for k, v in spec.locations.items()}}
+
+    def question_text(self, kind: str, action: str, x: int, y: int, direction: str,
+                      holding: bool = False, door_open: bool = False,
+                      rather_than: str | None = None, scenario: str | None = None) -> str:
+        """The text of a question given by the ask page's controls, in the world's grammar."""
+        room = self._room(self._scenario(scenario))
+        return question_text(kind, action, self.world.form_words(room, x, y, direction, holding,
+                                                                 door_open), rather_than)
 
     # -- one question ------------------------------------------------------------------------
 
@@ -171,55 +173,47 @@ class KeyDoorAsker:
         spec = self._scenario(scenario)
         condition = _checked(condition or DEFAULT_CONDITION, self.conditions, "condition")
         session = _session_name(session or DEFAULT_SESSION)
-        room = self.manifest.layout(spec).room
-        question = parse_question(text, room)
-        # The run's own seeds, stage by stage: asked from a scenario's query state, the robot
-        # plans and explains as the run did.
-        seeds = Seeds(self.manifest.seed, SEEDS)
+        room = self._room(spec)
+        question = parse_question(text, room, self.world)
         with _one_at_a_time(self.run / ASK_FOLDER / session):  # across processes too
             earlier, read = self._session(session)
             number = len(earlier) + 1
-            steps = plan(lambda: self.manifest.make_env([room]), self.agent, question.state,
-                         seeds["importance"])
+            steps = plan_or_warn(self.world, self.agent, room, question.state,
+                                 self.seeds["importance"], log=lambda _: None)
             if steps is None:
                 raise AskError(f"the robot finds no way to the goal from "
-                               f"{state_label(question.state)}, so it has no plan to explain")
+                               f"{self.world.state_words(room, question.state)}, so it has no "
+                               "plan to explain")
             asked = [q.expected for e, q in [*zip(earlier, read), (None, question)]
                      if (e is None or e["scenario"] == spec.id) and q.expected is not None]
-            user = self._user_model(spec, room, asked, seeds["user_model"])
-            scenes = explain_plan(steps, self.agent, subjective_view(room, self._observation),
-                                  self._ideal_model(room), ACTION_NAMES,
-                                  scenario_rewards(self.manifest.make_env([room])),
+            user = self._user_model(spec, room, asked)
+            scenes = explain_plan(steps, self.agent, self.world.view(room),
+                                  self._ideal_model(room), self.world.action_names,
+                                  self.world.rewards(room),
                                   dataclasses.replace(self.manifest.importance,
                                                       monte_carlo_rollouts=0),
-                                  seeds["importance"])
+                                  self.seeds["importance"])
             folder = self.run / ASK_FOLDER / session / str(number)
             shutil.rmtree(folder, ignore_errors=True)  # a session started anew reuses numbers
-            user_view = None if user is None else model_view(
-                enumerate_world_model(KeyDoorDynamics(user["room"])), user["room"],
-                self._observation)
-            explanations = explain_scenario(
-                scenes, room, model_view(self._learned_model(room), room, self._observation),
-                model_view(self._ideal_model(room), room, self._observation), user_view,
-                spec.locations, folder,
-                derive(seeds["present"], self.scenarios.index(spec.id)))
+            models = RoomWorldModels({room.layout_id: self._learned_model(room)},
+                                     {room.layout_id: self._ideal_model(room)}, {})
+            explained = explain_conditions(
+                self.world, room, scenes, models, None if user is None else user[0],
+                spec.locations, self.run, folder,
+                derive(self.seeds["present"], self.scenarios.index(spec.id)))
             # written last: a question the robot could not answer is not part of the session
             write_json(self.run / ASK_FOLDER / session / SESSION_FILE, {"questions": [
                 *earlier, {"text": question.text, "scenario": spec.id}]})
-        conditions = {name: {"text": explanation.text,
-                             "panels": [str(p.relative_to(self.run)) for p in
-                                        explanation.panel_paths]}
-                      for name, (explanation, _) in explanations.items()}
+        conditions = {name: {"text": found.text, "panels": list(found.panels)}
+                      for name, found in explained.items()}
         return Answer(question, spec.id, session, number, condition,
-                      _direct(room, question, steps[0].action), tuple(steps), tuple(scenes),
-                      conditions, None if user is None else user["record"],
-                      time.perf_counter() - started)
+                      self._direct(room, question, steps[0].action), tuple(steps), tuple(scenes),
+                      conditions, None if user is None else user[1],
+                      time.perf_counter() - started,
+                      self.world.state_label(room)(question.state),
+                      tuple(self.world.state_words(room, t.state) for t in steps))
 
     # -- the parts ---------------------------------------------------------------------------
-
-    @property
-    def _observation(self) -> str:
-        return self.manifest.env.observation
 
     def _scenario(self, scenario: str | None):
         if scenario is None:
@@ -229,7 +223,10 @@ class KeyDoorAsker:
                            f"{', '.join(self.scenarios)}")
         return self._scenarios[scenario]
 
-    def _learned_model(self, room: KeyDoorLayout):
+    def _room(self, spec):
+        return self.world.room(self.world.scenario_layout(spec))
+
+    def _learned_model(self, room):
         """The robot's learned world model of ``room``, as the run saved it."""
         if room.layout_id not in self._learned:
             entry = self._entries.get(room.layout_id, {}).get("learned", {})
@@ -237,32 +234,50 @@ class KeyDoorAsker:
             self._learned[room.layout_id] = load_world_model(path)
         return self._learned[room.layout_id]
 
-    def _ideal_model(self, room: KeyDoorLayout):
+    def _ideal_model(self, room):
         if room.layout_id not in self._ideal:
-            self._ideal[room.layout_id] = enumerate_world_model(KeyDoorDynamics(room),
-                                                                state_label=state_label)
+            self._ideal[room.layout_id] = self.world.ideal_world_model(room)
         return self._ideal[room.layout_id]
 
-    def _user_model(self, spec, room: KeyDoorLayout, asked: list, seed: int) -> dict | None:
+    def _user_model(self, spec, room, asked: list):
         """The estimate of the user's map from the session's queries in this scenario, by the
-        run's method; None while they have said nothing of what they expected."""
+        run's method, and its record; None while they have said nothing of what they
+        expected."""
+        from xar_pipeline.scenario.pipeline import UserMap
+
         if not asked:
             return None
-        family = spec.user_model.family if spec.user_model is not None else "key"
-        if spec.id not in self._candidates:
-            self._candidates[spec.id] = CandidateMaps(
-                room, self._learned_model(room), family, self.manifest.user_model, seed)
-        maps = self._candidates[spec.id]
+        if spec.id not in self._maps:
+            self._maps[spec.id] = self.world.user_maps(spec, room, self._learned_model(room),
+                                                       self.seeds["user_model"])
+        maps = self._maps[spec.id]
         estimate = maps.estimate(asked)
-        found = estimate.candidates[estimate.estimated].room
-        return {"room": found, "record": {
-            "family": family, "method": estimate.method, "queries": [
-                q.to_dict() for q in asked], "estimate": found.to_dict(),
-            "same_as_robot": found == room,
-            "by_method": {m: estimate.candidates[i].room.to_dict() for m, i in
+        found = maps.candidates[estimate.estimated]
+        record = {
+            "family": maps.family, "method": estimate.method,
+            "queries": [{**q.to_dict(), "words": self.world.state_words(room, q.state)}
+                        for q in asked],
+            "estimate": found.to_dict(), "estimate_words": found.describe(),
+            "same_as_robot": estimate.estimated == 0,
+            "by_method": {m: maps.candidates[i].to_dict() for m, i in
                           (("cav", estimate.cav), ("posterior", estimate.posterior),
                            ("and_search", estimate.and_search)) if i is not None},
-            "n_candidates": len(estimate.candidates)}}
+            "n_candidates": len(maps.candidates)}
+        return UserMap(None, maps, estimate.estimated), record
+
+    def _direct(self, room, question: Question, first: str) -> str:
+        """One sentence that answers the question's own words: what the robot does there,
+        and, for an action that would change nothing there, why not."""
+        state, asked, words = question.state, question.action, self.world.action_words
+        if first == asked:
+            if question.kind == "why_not":
+                return f"I would {words(room, state, asked)} there: that is my first step."
+            other = question.rather_than
+            return (f"I {words(room, state, asked)} there"
+                    + (f", not {words(room, state, other)}" if other else "") + ".")
+        futile = self.world.futile(room, state, asked)
+        return (f"I would {words(room, state, first)} there, not {words(room, state, asked)}"
+                + (f": {futile}." if futile else "."))
 
     def _session(self, session: str) -> tuple[list[dict], list[Question]]:
         """The session's earlier questions, each ``{"text", "scenario"}``, and each read again
@@ -276,11 +291,21 @@ class KeyDoorAsker:
                     isinstance(e, dict) and isinstance(e.get("text"), str)
                     and isinstance(e.get("scenario"), str) for e in entries):
                 raise ValueError("each question must be {text, scenario}")
-            return entries, [parse_question(e["text"], self.manifest.layout(
-                self._scenario(e["scenario"])).room) for e in entries]
+            return entries, [parse_question(e["text"], self._room(self._scenario(
+                e["scenario"])), self.world) for e in entries]
         except (OSError, ValueError, KeyError, TypeError, AskError) as exc:
             raise AskError(f"{path}: not a session of this run ({exc}); delete it to start the "
                            "session anew") from None
+
+
+def _study_seeds(study: str) -> tuple[str, ...]:
+    """The seed names of the study that ran (its runner's ``SEEDS``)."""
+    import importlib
+
+    from xar_pipeline.run.registry import STUDIES
+
+    module = STUDIES[study].runner.split(":")[0]
+    return importlib.import_module(module).SEEDS
 
 
 @contextmanager
@@ -296,7 +321,7 @@ def _one_at_a_time(folder: Path) -> Iterator[None]:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def _load_agent(manifest, path: Path, algorithm: str):
+def _load_agent(world, path: Path, algorithm: str):
     """The run's policy, loaded as data."""
     if not path.is_file():
         raise AskError(f"{path}: missing; a run folder without a policy has no robot to ask "
@@ -304,59 +329,14 @@ def _load_agent(manifest, path: Path, algorithm: str):
     if algorithm == "ppo":
         from xar_pipeline.run.training import load_policy
 
-        return load_policy(manifest, path)
+        return load_policy(world, path)
     from xar_pipeline.agents.sb3 import PolicyZip, load_sb3
 
     try:
-        return load_sb3(PolicyZip.read(path), algorithm, *manifest.spaces())
+        return load_sb3(PolicyZip.read(path), algorithm, *world.spaces())
     except (ValueError, OSError) as exc:
         raise AskError(f"{path}: cannot load the run's {algorithm.upper()} policy ({exc})"
                        ) from None
-
-
-def _direct(room: KeyDoorLayout, question: Question, first: str) -> str:
-    """One sentence that answers the question's own words: what the robot does there, and,
-    for an action that would change nothing there, why not."""
-    state, asked = question.state, question.action
-    if first == asked:
-        if question.kind == "why_not":
-            return f"I would {action_words(room, state, asked)} there: that is my first step."
-        other = question.rather_than
-        return (f"I {action_words(room, state, asked)} there"
-                + (f", not {action_words(room, state, other)}" if other else "") + ".")
-    futile = _futile(room, state, asked)
-    return (f"I would {action_words(room, state, first)} there, not "
-            f"{action_words(room, state, asked)}" + (f": {futile}." if futile else "."))
-
-
-def action_words(room: KeyDoorLayout, state, action: str) -> str:
-    """``action`` in ``state`` as a direct answer says it ("pick up the key", "open")."""
-    ahead = cell_at(room, state, *ahead_of(state))
-    if action in ("left", "right"):
-        return f"turn {action}"
-    if action == "forward":
-        return "go forward"
-    if action == "pickup":
-        return "pick up the key" if ahead == "key" else "pick up"
-    return "open the door" if ahead in ("door", "open_door") else "open"
-
-
-def _futile(room: KeyDoorLayout, state, action: str) -> str | None:
-    """Why ``action`` would change nothing in ``state`` (None if it would)."""
-    ahead = cell_at(room, state, *ahead_of(state)).replace("_", " ")
-    holding = bool(state[3])
-    if action == "forward" and ahead in ("wall", "door", "key"):
-        return f"the {ahead} ahead is in the way"
-    if action == "pickup" and (holding or ahead != "key"):
-        return "I already hold a key" if holding else "there is no key ahead"
-    if action == "open":
-        if ahead == "open door":
-            return "the door ahead is already open"
-        if ahead != "door":
-            return "there is no door ahead"
-        if not holding:
-            return "I have no key"
-    return None
 
 
 def _checked(value: str, allowed, field: str) -> str:

@@ -1,4 +1,5 @@
-"""The key/door study's explanations as simulated observers see them (§IV-B, question 1).
+"""The key/door room's question 1 (§IV-B) as simulated observers answer it, on the shared
+machinery of :mod:`xar_pipeline.evaluation.question`.
 
 - :func:`candidate_rooms` — the rooms a participant chooses among: the robot's room first
   (the right answer), the user's maps, then other rooms of the scenario's family;
@@ -31,24 +32,18 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
-import networkx as nx
-
-from xar_pipeline.envs.keydoor import (
-    KeyDoorDynamics,
-    KeyDoorLayout,
-    KeyDoorView,
-    ahead_of,
-)
+from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout, KeyDoorView, ahead_of
+from xar_pipeline.evaluation import question
 from xar_pipeline.evaluation.observers import Fact, StudyScenario
-from xar_pipeline.present import scene_marks
 from xar_pipeline.present.conditions import Edge, ModelView
 from xar_pipeline.types import ActionConcept, State, WorldModel
 from xar_pipeline.user_model.candidates import candidate_layouts
 from xar_pipeline.world_model import enumerate_world_model
 
-if TYPE_CHECKING:  # the study's typed results; this module needs only their attributes
+if TYPE_CHECKING:
     from xar_pipeline.importance import SubjectiveView
-    from xar_pipeline.studies.keydoor.results import ScenarioResult
+    from xar_pipeline.scenario.results import ScenarioResult
+
 
 def observed_state(state: State) -> State:
     """``(x, y, direction, holding a key 0/1, door open 0/1)``: a state as a picture shows it."""
@@ -57,19 +52,8 @@ def observed_state(state: State) -> State:
 
 
 def observed_map(graph: WorldModel, concepts: dict[Edge, set] | None = None) -> WorldModel:
-    """``graph`` in :func:`observed_state`\\ s, each edge with the ``concepts`` it realizes
-    (from ``concepts``, by raw edge). States that differ only in which key is held become
-    one, and their edges and concepts are pooled."""
-    seen = nx.MultiDiGraph()
-    seen.add_nodes_from(observed_state(s) for s in graph.nodes)
-    for state, next_state, action in graph.edges(keys=True):
-        u, v = observed_state(state), observed_state(next_state)
-        labels = (concepts or {}).get((state, action, next_state), set())
-        if seen.has_edge(u, v, key=action):
-            seen.edges[u, v, action]["concepts"] |= labels
-        else:
-            seen.add_edge(u, v, key=action, concepts=set(labels))
-    return seen
+    """``graph`` in :func:`observed_state`\\ s, each edge with the ``concepts`` it realizes."""
+    return question.observed_map(graph, concepts, observed_state)
 
 
 def candidate_rooms(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorLayout] = (),
@@ -96,35 +80,21 @@ def candidate_maps(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorL
     ``n_maps``. ``view_of(room)`` is how the agent sees a room (the concepts are in its
     features: the symbolic view or the egocentric one).
     """
-    concepts = list(dict.fromkeys(concepts))
+    concepts = list(concepts)
     maps = {}
     for layout in candidate_rooms(room, family, believed, n_maps):
-        name = layout.layout_id
         graph = enumerate_world_model(KeyDoorDynamics(layout))
         view = view_of(layout)
-        model = ModelView(graph, view.features, view.feature_names)
-        realized: dict[Edge, set] = {}
-        for concept in concepts:
-            for edge in model.realizations(concept):
-                realized.setdefault(edge, set()).add(concept)
-        maps[name] = observed_map(graph, realized)
+        maps[layout.layout_id] = question.realized_map(
+            graph, ModelView(graph, view.features, view.feature_names), concepts, observed_state)
     return maps
 
 
 def panel_facts(panels: Sequence[tuple[ActionConcept | None, Iterable[Edge]]],
                 impossible: Iterable[Edge] = ()) -> list[list[Fact]]:
-    """The facts of each panel ``(concept, edges)``: each edge realizes the concept (or, with
-    no concept, is a possible move); on the first panel, each ``impossible`` edge is not a
-    possible move at all (there is no key or door where the panel crosses a cell)."""
-    facts = []
-    for number, (concept, edges) in enumerate(panels):
-        shown = [Fact(observed_state(s), a, observed_state(t), True, concept)
-                 for s, a, t in sorted(edges)]
-        if number == 0:
-            shown += [Fact(observed_state(s), a, observed_state(t), False)
-                      for s, a, t in sorted(impossible)]
-        facts.append(shown)
-    return facts
+    """The facts of each panel ``(concept, edges)``, in observed states
+    (:func:`xar_pipeline.evaluation.question.panel_facts`)."""
+    return question.panel_facts(panels, impossible, observed_state)
 
 
 def crossed_edges(user_room: KeyDoorLayout, crossed: Iterable[tuple[int, int]]) -> set[Edge]:
@@ -139,23 +109,16 @@ def study_scenario(scenario: ScenarioResult, learned: ModelView, n_maps: int = 4
                    view_of: Callable[[KeyDoorLayout], SubjectiveView] = KeyDoorView
                    ) -> StudyScenario | None:
     """One scenario of the key/door study as question 1 asks it, or None without a user model
-    or conditions.
-
-    The maps are :func:`candidate_maps` of the scenario's room, with the user's map and the
-    estimate first after it; each condition's explanation is :func:`panel_facts` of its
-    chosen scenes (marked by :func:`~xar_pipeline.present.scene_marks` in ``learned``, the
-    robot's learned model of the room) and the cells its first panel crosses.
-    """
-    user, conditions = scenario.user_model, scenario.conditions
-    if not user or not conditions:
+    or conditions: :func:`candidate_maps` of the scenario's room, with the user's map and the
+    estimate first after it, and each condition's facts (``learned``: the robot's learned
+    model of the room, :func:`~xar_pipeline.evaluation.question.question_scenario`)."""
+    user = scenario.user_model
+    if not user:
         return None
-    scenes = {s.step: s for s in scenario.scenes}
-    explanations, concepts = {}, []
-    user_room = user.estimate.room
-    for name, condition in conditions.items():
-        panels = [scene_marks(scenes[step], learned) for step in condition.choice.steps]
-        concepts += [concept for concept, _ in panels if concept is not None]
-        explanations[name] = panel_facts(panels, crossed_edges(user_room, condition.crossed))
-    maps = candidate_maps(scenario.layout, user.family, [user.true, user_room], concepts, n_maps,
-                          view_of)
-    return StudyScenario(scenario.id, maps, scenario.room.layout_id, explanations)
+    room = scenario.layout.room
+    return question.question_scenario(
+        scenario, learned, lambda cells: crossed_edges(user.estimate.room, cells),
+        lambda concepts: candidate_maps(scenario.layout, user.family,
+                                        [user.true, user.estimate.room], concepts, n_maps,
+                                        view_of),
+        room.layout_id, observed_state)

@@ -3,12 +3,12 @@ from 9 to 4, charge from 3 to 1, play at 0), over many seeds, and how fast it tr
 
 Each seed trains the runner's own way (``studies.petrobot.survival.train``: Boltzmann
 T = 200, alpha 0.1 then 0.01 from episode 1000, gamma 0.9, 2000 episodes from P9) on the
-dynamics of ``experiments/aibo_survival.yaml``. Printed: the share of seeds whose greedy table is the
-paper's (95% Wilson interval), how often each battery level's choice differs, the mean and
-smallest learnt margin Q(play) - Q(charge) at the two levels nearest a switch (4 and 3)
-beside the optimal one (value iteration on the ideal world model), and steps per second.
+dynamics of ``experiments/petrobot_survival.yaml``. Printed: the share of seeds whose greedy
+table is the paper's (95% Wilson interval), how often each battery level's choice differs, the
+mean and smallest learnt margin Q(play) - Q(charge) at the two levels nearest a switch (4 and
+3) beside the optimal one (value iteration on the ideal world model), and steps per second.
 
-Run: ``.venv/bin/python benchmarks/aibo_survival.py --seeds 20`` (about 5 s a seed);
+Run: ``.venv/bin/python benchmarks/petrobot_survival.py --seeds 20`` (about 5 s a seed);
 ``--ray [--cpus N] [--address HOST:PORT]`` runs the seeds as Ray tasks (``xar sweep``'s
 engine), side by side: the same numbers.
 """
@@ -23,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from xar_pipeline.envs.aibo import FULL, PLAYING, SURVIVAL_ACTIONS
+from xar_pipeline.envs.petrobot import FULL, PLAYING, SURVIVAL_ACTIONS
 from xar_pipeline.run import load_manifest
 from xar_pipeline.studies.petrobot.survival import PAPER_SURVIVAL_TABLE, train
 from xar_pipeline.sweep.tasks import add_ray_options, map_seeds
 
-MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "aibo_survival.yaml"
+MANIFEST = Path(__file__).resolve().parents[1] / "experiments" / "petrobot_survival.yaml"
 
 
 def optimal_q(manifest, sweeps: int = 500) -> np.ndarray:

@@ -172,7 +172,7 @@ class Survival:
 class SurvivalEnv(FiniteMDPEnv):
     """A gymnasium env of one :class:`Survival` MDP; see the module docstring for its spec.
 
-    The defaults are the paper's (experiments/aibo_survival.yaml): the drains and reward of
+    The defaults are the paper's (experiments/petrobot_survival.yaml): the drains and reward of
     :class:`Survival`, episodes truncated after 1000 steps.
     """
 
@@ -270,7 +270,7 @@ class SimulatedUser:
         return self.favourite_seconds if favourite else self.liked_seconds
 
 
-#: The first of the study's simulated users (experiments/aibo_preferences.yaml, user A): the
+#: The first of the study's simulated users (experiments/petrobot_preferences.yaml, user A): the
 #: user a default :class:`PreferenceEnv` (``gymnasium.make("xar/AiboPreferences-v0")``) plays
 #: with.
 DEFAULT_USER = SimulatedUser("A", ("shake", "turn", "follow"))
@@ -318,7 +318,7 @@ class PreferenceEnv(gym.Env):
     """A gymnasium env of one user's :class:`Preferences`, with the user's session clock; see
     the module docstring for its spec.
 
-    The defaults are the study's (experiments/aibo_preferences.yaml): user A
+    The defaults are the study's (experiments/petrobot_preferences.yaml): user A
     (:data:`DEFAULT_USER`), a 120-minute session, 270 s for an ignored behaviour.
     """
 

@@ -4,7 +4,7 @@ import dataclasses
 
 from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout, KeyDoorView
 from xar_pipeline.evaluation import ExactObserver, Fact
-from xar_pipeline.evaluation.keydoor import (
+from xar_pipeline.studies.keydoor.observers import (
     candidate_maps,
     crossed_edges,
     observed_state,
@@ -14,12 +14,13 @@ from xar_pipeline.evaluation.keydoor import (
 from xar_pipeline.importance.concepts import ActionConcept
 from xar_pipeline.present import scene_marks
 from xar_pipeline.present.conditions import Choice, ModelView
-from xar_pipeline.studies.keydoor.results import (
+from xar_pipeline.scenario.results import (
     ConditionResult,
     MapEstimate,
     ScenarioResult,
     UserModelResult,
 )
+from xar_pipeline.studies.keydoor.world import KeyDoorWorld
 from xar_pipeline.types import Scene, Transition
 from xar_pipeline.world_model import enumerate_world_model
 
@@ -93,13 +94,13 @@ def test_a_results_json_scenario_becomes_a_study_scenario():
     user = KeyDoorLayout(7, ((1, 3),), (3, 2))  # the key moved, one of family "key"
     estimate = MapEstimate(room, False)
     entry = ScenarioResult(
-        "s3", ROOM, (), {}, "start.png",
+        "s3", ROOM, ROOM.room.layout_id, (), {}, "start.png",
         UserModelResult(user, "posterior", "key", 10, (), {
             "cav": estimate, "posterior": estimate, "and_search": estimate}),
         (scene,), {"imp": ConditionResult(Choice("imp", (1,)), "", (), ()),
                    "compwm": ConditionResult(Choice("compwm", ()), "", (), ())})
     # the typed result survives results.json: the observers read either alike
-    assert ScenarioResult.from_dict(entry.to_dict()) == entry
+    assert ScenarioResult.from_dict(entry.to_dict(), KeyDoorWorld(None)) == entry
     scenario = study_scenario(entry, learned)
     assert scenario.true_map == room.layout_id and list(scenario.maps)[0] == room.layout_id
     assert len(scenario.maps) == 4 and list(scenario.maps)[1] == user.layout_id

@@ -1,0 +1,120 @@
+"""A MiniGrid room's question 1 (which of these maps is the robot's?) as simulated observers
+answer it, on the shared machinery of :mod:`xar_pipeline.evaluation.question`.
+
+The maps are rooms with one object elsewhere (:mod:`xar_pipeline.user_model.minigrid`): the
+robot's own room first (the right answer), then the user's map and the estimate, then the
+other candidates in their order. A picture shows the agent's pose, what it carries and which
+doors are open, but not where every other object lies: states are compared as
+:func:`observed_state` has them, so that a key taken in one map and the same key taken in a
+map where it lay elsewhere are one picture.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Iterable, Sequence
+
+from xar_pipeline.envs.egocentric import EgocentricView
+from xar_pipeline.envs.keydoor import ahead_of
+from xar_pipeline.envs.minigrid_world import MiniGridDynamics, tracked_objects
+from xar_pipeline.evaluation import question
+from xar_pipeline.evaluation.observers import StudyScenario
+from xar_pipeline.present.conditions import ACTED_ON, Edge, ModelView
+from xar_pipeline.types import ActionConcept, State, WorldModel
+from xar_pipeline.user_model.minigrid import (
+    MovedObject,
+    RoomAsIs,
+    candidate_dynamics,
+    candidate_rooms,
+)
+from xar_pipeline.world_model import enumerate_world_model
+
+if TYPE_CHECKING:
+    from xar_pipeline.scenario.results import ScenarioResult
+    from xar_pipeline.studies.minigrid.world import MiniGridWorld
+
+#: agent x, y, direction, carried type, carried colour: then one int per door
+AGENT_FIELDS = 5
+
+
+def map_id(user_map: MovedObject | RoomAsIs) -> str:
+    """A file-name-safe name of a map: ``as-is``, ``yellow_key-1-3``."""
+    if isinstance(user_map, MovedObject):
+        return f"{user_map.name}-{user_map.cell[0]}-{user_map.cell[1]}"
+    return "as-is"
+
+
+def observed_state(n_doors: int):
+    """A state as a picture shows it: the agent's pose, what it carries and the doors."""
+    def observed(state: State) -> State:
+        return tuple(state[:AGENT_FIELDS + n_doors])
+    return observed
+
+
+def question_rooms(world: MiniGridWorld, room: MiniGridDynamics, believed: Sequence,
+                   n_maps: int = 4) -> list[MovedObject | RoomAsIs]:
+    """The ``n_maps`` maps a question 1 offers, each once: the room as it is, those in
+    ``believed``, then the other candidates of the family."""
+    env = world.manifest.env
+    others = candidate_rooms(env.name, env.kwargs, room.seed, room.start_states()[0][:3])
+    maps: dict[str, MovedObject | RoomAsIs] = {}
+    for found in (RoomAsIs(), *believed, *(c or RoomAsIs() for c in others)):
+        if found is not None:
+            maps.setdefault(map_id(found), found)
+    return list(maps.values())[:n_maps]
+
+
+def map_dynamics(world: MiniGridWorld, room: MiniGridDynamics,
+                 user_map: MovedObject | RoomAsIs | None) -> MiniGridDynamics:
+    """The dynamics of one map of ``room``: the room itself, or with its object elsewhere."""
+    if not isinstance(user_map, MovedObject):
+        return room
+    env = world.manifest.env
+    return candidate_dynamics(env.name, env.kwargs, room.seed, room.start_states()[0][:3],
+                              user_map)
+
+
+def candidate_maps(world: MiniGridWorld, room: MiniGridDynamics, believed: Sequence,
+                   concepts: Iterable[ActionConcept], n_maps: int = 4) -> dict[str, WorldModel]:
+    """The maps of a question 1, by :func:`map_id`: observed ideal world models whose edges
+    list which of ``concepts`` they realize there, seen through each map's own view."""
+    observed, concepts = _observed(room), list(concepts)
+    maps = {}
+    for user_map in question_rooms(world, room, believed, n_maps):
+        dynamics = map_dynamics(world, room, user_map)
+        graph = enumerate_world_model(dynamics, max_states=world.manifest.world_model.max_states)
+        view = EgocentricView(lambda state, d=dynamics: d.observation(state)["image"])
+        maps[map_id(user_map)] = question.realized_map(
+            graph, ModelView(graph, view.features, view.feature_names), concepts, observed)
+    return maps
+
+
+def crossed_edges(world: MiniGridWorld, room: MiniGridDynamics, user_map,
+                  crossed: Iterable[tuple[int, int]]) -> set[Edge]:
+    """What a red cross at a cell denies: picking up or opening the object the user's map has
+    there, as the moves that would do it in that map."""
+    cells = {tuple(c) for c in crossed}
+    if not cells:
+        return set()
+    graph = enumerate_world_model(map_dynamics(world, room, user_map),
+                                  max_states=world.manifest.world_model.max_states)
+    return {(s, a, t) for s, t, a in graph.edges(keys=True)
+            if a in ACTED_ON and s != t and ahead_of(s) in cells}
+
+
+def study_scenario(scenario: ScenarioResult, world: MiniGridWorld, room: MiniGridDynamics,
+                   learned: ModelView, n_maps: int = 4) -> StudyScenario | None:
+    """One scenario of a MiniGrid run as question 1 asks it, or None without a user model or
+    conditions (:func:`~xar_pipeline.evaluation.question.question_scenario`)."""
+    user = scenario.user_model
+    if not user:
+        return None
+    believed = [user.true, user.estimate.room]
+    return question.question_scenario(
+        scenario, learned,
+        lambda cells: crossed_edges(world, room, user.estimate.room, cells),
+        lambda concepts: candidate_maps(world, room, believed, concepts, n_maps),
+        map_id(RoomAsIs()), _observed(room))
+
+
+def _observed(room: MiniGridDynamics):
+    return observed_state(sum(o.type == "door" for o in tracked_objects(room.env)))
