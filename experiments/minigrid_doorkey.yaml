@@ -27,3 +27,6 @@ scenarios:
       queries: ["why not pickup at (1,2) facing north?"]
   - id: seed-1
     env_seed: 1
+evaluation:                 # simulated observers of question 1 (which room is the robot's?)
+  n_observers: 1000
+  attention: [1, 3]

@@ -1,5 +1,5 @@
 # The pet robot's interaction level (Castro-González et al., §IV-B, §V): what each user likes.
-# xar run experiments/aibo_preferences.yaml --out runs/aibo_preferences
+# xar run experiments/petrobot_preferences.yaml --out runs/petrobot_preferences
 name: aibo-preferences
 seed: 0
 env:

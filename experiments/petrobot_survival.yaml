@@ -1,5 +1,5 @@
 # The pet robot's survival level (Castro-González et al., §IV-A): when to go to the charger.
-# xar run experiments/aibo_survival.yaml --out runs/aibo_survival
+# xar run experiments/petrobot_survival.yaml --out runs/petrobot_survival
 name: aibo-survival
 seed: 0
 env:
