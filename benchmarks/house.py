@@ -30,14 +30,14 @@ from pathlib import Path
 #: package's own __init__). A module may import only from its own layer or below; the longest
 #: matching prefix wins, so "studies" covers studies.keydoor.run.
 LAYERS: dict[int, tuple[str, ...]] = {
+    7: ("",),  # the package's __init__: the public names, handed on lazily from anywhere
     6: ("cli",),
     5: ("studies", "ask", "user_study", "sweep"),
     4: ("scenario", "run"),
-    3: ("worlds",),
+    3: ("world",),  # the World protocol: what a world gives the pipeline, in the stages' types
     2: ("world_model", "user_model", "importance", "present", "evaluation"),
-    1: ("envs", "agents", "geometry", "grid"),
-    0: ("types", "world", "errors", "config", "settings", "_files", "_version", "version",
-        ""),
+    1: ("envs", "views", "agents"),
+    0: ("types", "errors", "config", "settings", "_files", "_version"),
 }
 
 PACKAGE = "xar_pipeline"

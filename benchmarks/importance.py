@@ -18,7 +18,8 @@ import numpy as np
 import torch
 
 from xar_pipeline.agents.evaluate import plan
-from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics, KeyDoorView
+from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics
+from xar_pipeline.views.keydoor import KeyDoorView
 from xar_pipeline.importance import concept_realizer, explain_plan
 from xar_pipeline.importance.ate import (
     MarkovChainModel,

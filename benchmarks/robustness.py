@@ -56,14 +56,9 @@ import numpy as np
 import torch
 
 from xar_pipeline.agents.evaluate import plan
-from xar_pipeline.envs.keydoor import (
-    ACTION_NAMES,
-    STEP_KINDS,
-    KeyDoorDynamics,
-    KeyDoorLayout,
-    KeyDoorView,
-    step_kinds,
-)
+from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics, KeyDoorLayout
+from xar_pipeline.views.keydoor import KeyDoorView
+from xar_pipeline.studies.keydoor.steps import STEP_KINDS, step_kinds
 from xar_pipeline.importance import ImportanceConfig, explain_plan
 from xar_pipeline.run import load_manifest
 from xar_pipeline.run.registry import world_of

@@ -18,8 +18,31 @@ from xar_pipeline.errors import XarError
 
 
 def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except XarError as exc:
+        print(f"xar: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("xar: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``xar`` parser: one subcommand a key of :data:`COMMANDS`, in the order of its help."""
     parser = argparse.ArgumentParser(prog="xar", description="Explainable autonomous robots.")
     commands = parser.add_subparsers(dest="command", required=True)
+    _add_run_parsers(commands)
+    _add_ask_parser(commands)
+    _add_study_parser(commands)
+    _add_sweep_parser(commands)
+    _add_serve_parser(commands)
+    return parser
+
+
+def _add_run_parsers(commands) -> None:
+    """``xar run``, ``xar validate``, ``xar compare`` and ``xar analyze``."""
     run = commands.add_parser("run", help="run an experiment manifest into a run folder")
     run.add_argument("manifest")
     run.add_argument("--out", required=True, help="the run folder to write (reused if present)")
@@ -34,6 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     analyze.add_argument("answers", help="the answers file; format: xar_pipeline/evaluation/"
                          "analyze.py or the README")
     analyze.add_argument("--out", help="a folder to write analysis.json into")
+
+
+def _add_ask_parser(commands) -> None:
+    """``xar ask RUN [QUESTION]``."""
     ask = commands.add_parser("ask", help="ask a finished run's robot why / why not")
     ask.add_argument("run", help="a run folder (xar run ... --out RUN)")
     ask.add_argument("question", nargs="?", help="e.g. 'why not left at (2,3) facing east?'; "
@@ -45,6 +72,10 @@ def main(argv: list[str] | None = None) -> int:
     ask.add_argument("--session", help="questions of one session build one estimate of the "
                      "user's map (kept in RUN/ask/SESSION/; default: default)")
     ask.add_argument("--json", action="store_true", help="print the typed answer as JSON")
+
+
+def _add_study_parser(commands) -> None:
+    """``xar study RUN --out STUDY`` and ``xar study export STUDY``."""
     study = commands.add_parser(
         "study", help="prepare a user study from a run (xar study RUN --out STUDY), or write "
         "its answers for xar analyze (xar study export STUDY [--out FILE])")
@@ -63,6 +94,10 @@ def main(argv: list[str] | None = None) -> int:
                        "(default: every scenario with a user model)")
     study.add_argument("--seed", type=int, default=0, help="seeds the maps' order and the "
                        "random design (default 0)")
+
+
+def _add_sweep_parser(commands) -> None:
+    """``xar sweep MANIFEST --seeds 0-19`` and ``xar sweep --aggregate DIR``."""
     sweep = commands.add_parser("sweep", help="run a manifest over seeds and settings as Ray "
                                 "tasks, and aggregate the runs (sweep.json, sweep.html)")
     sweep.add_argument("manifest", nargs="?", help="the manifest to sweep")
@@ -78,6 +113,10 @@ def main(argv: list[str] | None = None) -> int:
                        "a CPU")
     sweep.add_argument("--aggregate", metavar="DIR", help="only rebuild DIR's sweep.json and "
                        "sweep.html from its finished runs")
+
+
+def _add_serve_parser(commands) -> None:
+    """``xar serve FOLDER... [--host HOST] [--port PORT]``."""
     serve = commands.add_parser("serve", help="the ask page and report of run folders, and "
                                 "the pages of user studies, on a local web server")
     serve.add_argument("runs", nargs="+", metavar="FOLDER", help="run folders and study "
@@ -85,15 +124,6 @@ def main(argv: list[str] | None = None) -> int:
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default "
                        "127.0.0.1: this machine only)")
     serve.add_argument("--port", type=int, default=8000)
-    args = parser.parse_args(argv)
-    try:
-        return COMMANDS[args.command](args)
-    except XarError as exc:
-        print(f"xar: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("xar: interrupted; run the same command again to resume", file=sys.stderr)
-        return 130
 
 
 def _run(args) -> int:

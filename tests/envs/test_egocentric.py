@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from minigrid.core.constants import COLOR_TO_IDX, OBJECT_TO_IDX, STATE_TO_IDX
 
-from xar_pipeline.envs.egocentric import (
+from xar_pipeline.views.egocentric import (
     AGENT,
     CELL_NAMES,
     EgocentricView,
@@ -17,7 +17,8 @@ from xar_pipeline.envs.egocentric import (
     offset_of,
     seen,
 )
-from xar_pipeline.envs.keydoor import KeyDoorLayout, egocentric_images, transition
+from xar_pipeline.envs.keydoor import KeyDoorLayout, transition
+from xar_pipeline.envs.keydoor import egocentric_images
 from xar_pipeline.envs.minigrid_world import MiniGridDynamics
 
 ROOM = KeyDoorLayout(7, ((1, 4),), (3, 2))

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from xar_pipeline.agents.evaluate import EnvRollouts, RememberedPolicy
-from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorEnv, KeyDoorView, transition
+from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorEnv, transition
+from xar_pipeline.views.keydoor import KeyDoorView
 from xar_pipeline.envs.keydoor_batch import KeyDoorBatch
 from xar_pipeline.importance.ate import (
     MarkovChainModel,

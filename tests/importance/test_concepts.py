@@ -1,15 +1,9 @@
 import numpy as np
 import pytest
 
-from xar_pipeline.envs.keydoor import (
-    Action,
-    KeyDoorLayout,
-    KeyDoorView,
-    name_concept,
-    symbolic_from_subjective,
-    symbolic_observation,
-    transition,
-)
+from xar_pipeline.envs.keydoor import Action, KeyDoorLayout, symbolic_observation, transition
+
+from xar_pipeline.views.keydoor import KeyDoorView, name_concept, symbolic_from_subjective
 from xar_pipeline.importance.concepts import action_concept, shap_importance
 
 
@@ -197,7 +191,7 @@ def test_kernel_shap_of_an_additive_policy_on_7x7_views_is_its_terms_minus_the_b
     Additive, the regression of kernel SHAP fits it exactly from sampled coalitions too: with
     the view's budget (2 * 49 + 2048 of 2**49) every one of the 20 weighted cells is found,
     none is dropped by feature selection, and the 29 others get nothing."""
-    from xar_pipeline.envs.egocentric import SHAP_SAMPLES, decode, encode
+    from xar_pipeline.views.egocentric import SHAP_SAMPLES, decode, encode
 
     rng = np.random.default_rng(1)
     triples = np.array([[1, 0, 0], [2, 5, 0], [5, 4, 0], [8, 1, 0]])  # empty, wall, key, goal
@@ -232,8 +226,9 @@ def test_eq_b2_on_the_egocentric_view_finds_the_key_cell_and_names_it():
     """SHAP on the 49 cells of real views of the key/door room: for a policy that picks up
     when a key lies ahead, the concept of taking the key is that cell (the key leaving it),
     named from MiniGrid's objects, with the key placed straight ahead."""
-    from xar_pipeline.envs.egocentric import EgocentricView
-    from xar_pipeline.envs.keydoor import KeyDoorDynamics, egocentric_images
+    from xar_pipeline.views.egocentric import EgocentricView
+    from xar_pipeline.envs.keydoor import KeyDoorDynamics
+    from xar_pipeline.envs.keydoor import egocentric_images
     from xar_pipeline.importance import step_feature_importance
     from xar_pipeline.world_model import enumerate_world_model
 

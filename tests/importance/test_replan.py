@@ -5,12 +5,9 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from xar_pipeline.envs.keydoor import (
-    ACTION_NAMES,
-    KeyDoorDynamics,
-    KeyDoorView,
-    symbolic_observation,
-)
+from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorDynamics, symbolic_observation
+
+from xar_pipeline.views.keydoor import KeyDoorView
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.importance import ImportanceConfig, RewardModel, explain_plan
 from xar_pipeline.importance.ate import (

@@ -1,6 +1,8 @@
 """Hand-made scenes and world-model views for the stage-4 tests."""
 
-from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorView
+from xar_pipeline.envs.keydoor import KeyDoorDynamics
+
+from xar_pipeline.views.keydoor import KeyDoorView
 from xar_pipeline.present.conditions import ModelView
 from xar_pipeline.types import ActionConcept, Scene, Transition
 from xar_pipeline.world_model import enumerate_world_model

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.fuzz import FUZZ, ends_cleanly, mutate_text
-from xar_pipeline.envs.keydoor import ACTION_NAMES, DIRECTION_NAMES, KeyDoorLayout
+from xar_pipeline.envs.grid import DIRECTION_NAMES
+from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorLayout
 from xar_pipeline.user_model import parse_query
 
 pytestmark = pytest.mark.slow  # 400 generated queries

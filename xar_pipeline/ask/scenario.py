@@ -35,7 +35,7 @@ from xar_pipeline._files import write_json
 from xar_pipeline.agents.evaluate import RememberedPolicy
 from xar_pipeline.ask.questions import AskError, Question, parse_question, question_text
 from xar_pipeline.config import FILE_NAME
-from xar_pipeline.envs.keydoor import DIRECTION_NAMES
+from xar_pipeline.envs.grid import DIRECTION_NAMES
 from xar_pipeline.errors import XarError, shown
 from xar_pipeline.importance import explain_plan
 from xar_pipeline.present.conditions import CONDITIONS

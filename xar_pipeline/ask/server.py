@@ -30,7 +30,8 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, model_validator
 from starlette.exceptions import HTTPException
 
-from xar_pipeline.ask import AskError, open_run
+from xar_pipeline.ask.questions import AskError
+from xar_pipeline.ask.run_folder import open_run
 from xar_pipeline.config import FILE_NAME
 from xar_pipeline.errors import XarError, clipped, shown
 from xar_pipeline.user_study.server import add_study
@@ -42,6 +43,9 @@ MAX_BODY_BYTES = 16_384
 PAGE_CONFIG = "{{config}}"
 
 log = logging.getLogger("xar.serve")
+
+#: The run folders an app serves: name -> (its asker, the folder resolved).
+Askers = dict[str, tuple[object, Path]]
 
 
 class State(BaseModel):
@@ -140,6 +144,22 @@ def create_app(folders: list[Path]) -> FastAPI:
     """The app serving ``folders``, each a run folder or a study folder (one with a
     ``study.json``), each opened now: a bad folder is an :class:`~xar_pipeline.errors.XarError`
     of one line."""
+    askers, studies = open_folders(folders)
+    lock = threading.Lock()  # one for all: the askers share torch's process-wide state
+    app = FastAPI(title="xar: ask the robot", docs_url=None, redoc_url=None, openapi_url=None)
+    add_error_handlers(app)
+    add_page_routes(app, askers, studies)
+    add_ask_routes(app, askers, studies, lock)
+    mount_runs(app, askers)
+    for study in studies.values():
+        add_study(app, study)
+    return app
+
+
+def open_folders(folders: list[Path]) -> tuple[Askers, dict[str, Study]]:
+    """``folders`` opened, by name: ``{name: (asker, resolved run folder)}`` of the run folders
+    and ``{name: Study}`` of the study folders; an :class:`AskError` for no folder, a name that
+    cannot be part of a URL, or two folders of one name."""
     if not folders:
         raise AskError("no run or study folder given; serve at least one")
     askers, studies = {}, {}
@@ -156,28 +176,35 @@ def create_app(folders: list[Path]) -> FastAPI:
             studies[name] = opened
         else:
             askers[name] = (opened, Path(folder).resolve())
-    first = next(iter(askers), None)
-    lock = threading.Lock()  # one for all: the askers share torch's process-wide state
-    page = Path(__file__).with_name("page.html").read_text(encoding="utf-8")
+    return askers, studies
 
-    app = FastAPI(title="xar: ask the robot", docs_url=None, redoc_url=None, openapi_url=None)
 
-    def asker_of(name: str | None):
-        if not askers:
-            raise UnknownRun("this server serves no run folder, only studies "
-                             f"({', '.join(studies)})")
-        if name is None:
-            if len(askers) == 1:
-                return askers[first][0]
-            raise AskError(f"this server serves {len(askers)} runs ({', '.join(askers)}); "
-                           "name one with 'run'")
-        if name not in askers:
-            raise UnknownRun(f"run {shown(name)} is not served here; served: "
-                             f"{', '.join(askers)}")
-        return askers[name][0]
+def asker_of(askers: Askers, studies: dict[str, Study], name: str | None):
+    """The asker of run ``name`` (``None``: the only run served); an :class:`UnknownRun` for a
+    run not served, an :class:`AskError` for ``None`` when several are."""
+    if not askers:
+        raise UnknownRun("this server serves no run folder, only studies "
+                         f"({', '.join(studies)})")
+    if name is None:
+        if len(askers) == 1:
+            return next(iter(askers.values()))[0]
+        raise AskError(f"this server serves {len(askers)} runs ({', '.join(askers)}); "
+                       "name one with 'run'")
+    if name not in askers:
+        raise UnknownRun(f"run {shown(name)} is not served here; served: "
+                         f"{', '.join(askers)}")
+    return askers[name][0]
 
-    def run_url(name: str, path: str) -> str:
-        return f"/runs/{quote(name)}/{quote(path)}"
+
+def run_url(name: str, path: str) -> str:
+    """The URL of ``path`` in run ``name``'s folder, as :func:`mount_runs` serves it."""
+    return f"/runs/{quote(name)}/{quote(path)}"
+
+
+def add_error_handlers(app: FastAPI) -> None:
+    """Every error a one-line ``{"error": ...}`` reply: 404 for an unknown run, 400 for a bad
+    question, 422 for a malformed body, the status of an HTTP error, 500 (logged) for a bug;
+    and a body without a Content-Length (411) or over :data:`MAX_BODY_BYTES` (413) refused."""
 
     @app.exception_handler(UnknownRun)
     def _unknown_run(request: Request, exc: UnknownRun):
@@ -213,11 +240,18 @@ def create_app(folders: list[Path]) -> FastAPI:
                                     f"most {MAX_BODY_BYTES}")
         return await call_next(request)
 
+
+def add_page_routes(app: FastAPI, askers: Askers, studies: dict[str, Study]) -> None:
+    """``GET /``: the ask page of a run, its config filled in (studies only: a redirect to the
+    first study's page); ``GET /api/runs``: the runs served and their reports."""
+    first = next(iter(askers), None)
+    page = Path(__file__).with_name("page.html").read_text(encoding="utf-8")
+
     @app.get("/", response_class=HTMLResponse)
     def ask_page(run: str | None = Query(None, max_length=256)):
         if first is None:  # studies only: their participants' way in
             return RedirectResponse(f"/studies/{quote(next(iter(studies)))}/", status_code=303)
-        asker = asker_of(first if run is None else run)
+        asker = asker_of(askers, studies, first if run is None else run)
         config = json.dumps({"run": asker.name, "runs": list(askers), "scenarios": list(
             asker.scenarios), "has_room": hasattr(asker, "room"),
             "conditions": list(getattr(asker, "conditions", ()))})
@@ -228,10 +262,16 @@ def create_app(folders: list[Path]) -> FastAPI:
         return {"runs": [{"name": name, "report": run_url(name, "report.html")}
                          for name in askers]}
 
+
+def add_ask_routes(app: FastAPI, askers: Askers, studies: dict[str, Study],
+                   lock: threading.Lock) -> None:
+    """``GET /api/room``: a run's room to draw; ``POST /api/ask``: a question's answer, its
+    panels as URLs. Every call into an asker holds ``lock``."""
+
     @app.get("/api/room")
     def room(run: str | None = Query(None, max_length=256),
              scenario: str | None = Query(None, max_length=256)):
-        asker = asker_of(run)
+        asker = asker_of(askers, studies, run)
         if not hasattr(asker, "room"):  # the tabular studies' states are names, not cells
             raise AskError(f"run {asker.name!r}: its study has no room to draw; ask it by text "
                            "({\"question\": \"why ... at ...?\"})")
@@ -240,7 +280,7 @@ def create_app(folders: list[Path]) -> FastAPI:
 
     @app.post("/api/ask")
     def ask(body: AskRequest):
-        asker = asker_of(body.run)
+        asker = asker_of(askers, studies, body.run)
         text = body.text(asker)
         with lock:
             answer = asker.ask(text, scenario=body.scenario, condition=body.condition,
@@ -249,11 +289,11 @@ def create_app(folders: list[Path]) -> FastAPI:
             condition["panels"] = [run_url(asker.name, path) for path in condition["panels"]]
         return {"run": asker.name, **answer}
 
+
+def mount_runs(app: FastAPI, askers: Askers) -> None:
+    """Each run folder's files (report, panels) at ``/runs/NAME/``."""
     for name, (_, folder) in askers.items():  # StaticFiles refuses paths out of the folder
         app.mount(f"/runs/{name}", StaticFiles(directory=folder), name=f"run-{name}")
-    for study in studies.values():
-        add_study(app, study)
-    return app
 
 
 @contextmanager

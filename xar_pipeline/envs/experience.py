@@ -12,7 +12,6 @@ import gymnasium as gym
 
 from xar_pipeline.types import Transition
 
-
 #: layout id -> how often each transition was experienced in that layout
 Experience = dict[str, Counter]
 

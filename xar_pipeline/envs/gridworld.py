@@ -36,7 +36,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Any
 
-
 from xar_pipeline.envs.finite import FiniteMDPEnv
 from xar_pipeline.errors import LayoutError
 from xar_pipeline.types import State

@@ -19,14 +19,8 @@ import numpy as np
 from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from xar_pipeline.envs.keydoor import (
-    ACTION_NAMES,
-    DIRECTION_VECTORS,
-    KeyDoorLayout,
-    egocentric_images,
-    goal_reward,
-    keydoor_spaces,
-)
+from xar_pipeline.envs.grid import DIRECTION_VECTORS, goal_reward
+from xar_pipeline.envs.keydoor import ACTION_NAMES, KeyDoorLayout, egocentric_images, keydoor_spaces
 from xar_pipeline.types import State, Transition
 
 #: what a cell of :attr:`KeyDoorBatch.cells` holds; key ``i`` of a room is ``KEY + i``

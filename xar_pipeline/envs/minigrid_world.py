@@ -50,7 +50,7 @@ from minigrid.core.world_object import Door, WorldObj
 from minigrid.envs.babyai.core.roomgrid_level import RoomGridLevel
 from minigrid.minigrid_env import MiniGridEnv
 
-from xar_pipeline.envs.keydoor import DIRECTION_NAMES
+from xar_pipeline.envs.grid import DIRECTION_NAMES
 from xar_pipeline.errors import LayoutError, ManifestError, XarError
 from xar_pipeline.types import State
 

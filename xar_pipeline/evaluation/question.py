@@ -16,7 +16,7 @@ functions do the rest:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import networkx as nx
 
@@ -24,9 +24,6 @@ from xar_pipeline.evaluation.observers import Fact, StudyScenario
 from xar_pipeline.present import scene_marks
 from xar_pipeline.present.conditions import Edge, ModelView
 from xar_pipeline.types import ActionConcept, State, WorldModel
-
-if TYPE_CHECKING:
-    from xar_pipeline.scenario.results import ScenarioResult
 
 #: how a state looks in a picture
 Observed = Callable[[State], State]
@@ -75,11 +72,13 @@ def panel_facts(panels: Sequence[tuple[ActionConcept | None, Iterable[Edge]]],
     return facts
 
 
-def question_scenario(scenario: ScenarioResult, learned: ModelView,
+def question_scenario(scenario: Any, learned: ModelView,
                       crossed_edges: Callable[[Sequence[tuple[int, int]]], set[Edge]],
                       maps: Callable[[list[ActionConcept]], dict[str, WorldModel]],
                       true_map: str, observed: Observed) -> StudyScenario | None:
     """One scenario as question 1 asks it, or None without a user model or conditions.
+    ``scenario`` is a :class:`~xar_pipeline.scenario.results.ScenarioResult` (its
+    ``user_model``, ``scenes`` and ``conditions`` are read).
 
     Each condition's explanation is :func:`panel_facts` of its chosen scenes (marked by
     :func:`~xar_pipeline.present.scene_marks` in ``learned``, the robot's learned model of

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
-from xar_pipeline.envs.keydoor import ahead_of, cell_at_offset
+from xar_pipeline.envs.grid import ahead_of, cell_at_offset
 from xar_pipeline.present.conditions import ACTED_ON, Choice, Edge, ModelView, choose_scenes
 from xar_pipeline.types import ActionConcept, Explanation, Scene
 

@@ -23,7 +23,8 @@ from minigrid.core.world_object import Door, Goal, Key, Wall, WorldObj
 from PIL import Image, ImageDraw, ImageFont
 
 from xar_pipeline._files import write_atomic
-from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout, ahead_of
+from xar_pipeline.envs.grid import ahead_of
+from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout
 from xar_pipeline.envs.minigrid_world import restore
 from xar_pipeline.present.conditions import ACTED_ON, Edge
 from xar_pipeline.types import Scene

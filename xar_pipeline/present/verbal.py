@@ -9,15 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from xar_pipeline.envs.egocentric import label
-from xar_pipeline.envs.keydoor import (
-    DIRECTION_NAMES,
-    Cell,
-    KeyDoorLayout,
-    ahead_of,
-    cell_at,
-    cell_at_offset,
-)
+from xar_pipeline.envs.grid import DIRECTION_NAMES, Cell, ahead_of, cell_at_offset
+from xar_pipeline.envs.keydoor import KeyDoorLayout, cell_at
 from xar_pipeline.envs.minigrid_world import restore
 from xar_pipeline.present.conditions import (
     ACTED_ON,
@@ -27,6 +20,7 @@ from xar_pipeline.present.conditions import (
     Choice,
 )
 from xar_pipeline.types import Scene
+from xar_pipeline.views.egocentric import label
 
 # -- the key/door study (Sakai, Nagai & Abe 2023, §IV-E) ---------------------------------------
 

@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-from importlib import metadata
 import sys
 import time
+from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 

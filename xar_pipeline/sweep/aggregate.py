@@ -9,7 +9,7 @@ have it. The figures, in groups (one plot each):
 - **plans**: how many of the run's scenarios have a plan to explain (the policy found a way
   to the goal); the shares of important steps are of these;
 - **important steps**: the share of the scenarios' plans whose key / door / goal step is
-  important (the kinds of :func:`~xar_pipeline.envs.keydoor.step_kinds`; key/door runs only);
+  important (the kinds of :func:`~xar_pipeline.studies.keydoor.steps.step_kinds`; key/door runs only);
 - **user model**: the share of scenarios whose user map each method (CAV, posterior,
   AND-search) estimated right;
 - **simulated Table 1**: each simulated observer's question 1 accuracy per condition;
@@ -28,10 +28,10 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from xar_pipeline._files import write_json
-from xar_pipeline.envs.keydoor import step_kinds
 from xar_pipeline.evaluation.statistics import mean_interval
 from xar_pipeline.present.plots import save_figure
 from xar_pipeline.present.report import Section, figure, paragraph, table, write_report
+from xar_pipeline.studies.keydoor.steps import step_kinds
 
 SWEEP_JSON, SWEEP_HTML = "sweep.json", "sweep.html"
 IMPORTANT_KINDS = ("key", "door", "goal")

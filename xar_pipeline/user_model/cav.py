@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xar_pipeline.envs.grid import DIRECTION_NAMES
 from xar_pipeline.envs.keydoor import (
     ACTION_NAMES,
-    DIRECTION_NAMES,
     KeyDoorDynamics,
     KeyDoorLayout,
     cell_at,

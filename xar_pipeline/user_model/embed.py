@@ -15,7 +15,8 @@ from typing import Callable, Sequence
 import networkx as nx
 import numpy as np
 
-from xar_pipeline.envs.keydoor import KeyDoorLayout, ahead_of, cell_at
+from xar_pipeline.envs.grid import ahead_of
+from xar_pipeline.envs.keydoor import KeyDoorLayout, cell_at
 from xar_pipeline.types import State, WorldModel
 
 

@@ -27,7 +27,7 @@ import numpy as np
 from minigrid.core.constants import COLOR_TO_IDX, OBJECT_TO_IDX, STATE_TO_IDX
 from minigrid.core.world_object import Wall
 
-from xar_pipeline.envs.keydoor import DIRECTION_NAMES
+from xar_pipeline.envs.grid import DIRECTION_NAMES
 from xar_pipeline.envs.minigrid_world import (
     CARRIED,
     DOOR_STATE_NAMES,
@@ -40,10 +40,10 @@ from xar_pipeline.envs.minigrid_world import (
 )
 from xar_pipeline.errors import LayoutError, QueryError, short_text, shown
 from xar_pipeline.types import State, WorldModel
-from xar_pipeline.user_model.config import UserModelConfig, UserModelEstimate
-from xar_pipeline.user_model.maps import embed_candidates, estimate_embedded
 from xar_pipeline.user_model.cav import MAX_COORDINATE_DIGITS, MAX_QUERY_LENGTH, Query
+from xar_pipeline.user_model.config import UserModelConfig, UserModelEstimate
 from xar_pipeline.user_model.embed import labelled_graph
+from xar_pipeline.user_model.maps import embed_candidates, estimate_embedded
 from xar_pipeline.world_model import enumerate_world_model, steps_to_end
 
 #: At most this many candidates, the agent's own room included, taken in

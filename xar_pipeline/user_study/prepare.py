@@ -34,7 +34,7 @@ import numpy as np
 
 from xar_pipeline._files import write_atomic
 from xar_pipeline._version import __version__
-from xar_pipeline.envs.keydoor import DIRECTION_NAMES
+from xar_pipeline.envs.grid import DIRECTION_NAMES
 from xar_pipeline.errors import StudyError, XarError, shown
 from xar_pipeline.run.results import read_results
 from xar_pipeline.run.seeds import derive

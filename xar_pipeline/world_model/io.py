@@ -17,7 +17,6 @@ from xar_pipeline.types import State, WorldModel
 from xar_pipeline.world_model.build import n_transitions
 from xar_pipeline.world_model.compare import compare_world_models
 
-
 #: The largest GraphML file read, about 450,000 transitions (a 7x7 room's ideal model is 216 KB):
 #: networkx holds the whole document in memory.
 MAX_BYTES = 100_000_000

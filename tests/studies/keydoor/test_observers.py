@@ -2,7 +2,9 @@
 
 import dataclasses
 
-from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout, KeyDoorView
+from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout
+
+from xar_pipeline.views.keydoor import KeyDoorView
 from xar_pipeline.evaluation import ExactObserver, Fact
 from xar_pipeline.studies.keydoor.observers import (
     candidate_maps,

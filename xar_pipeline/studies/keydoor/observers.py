@@ -32,12 +32,14 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Callable, Iterable, Sequence
 
-from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout, KeyDoorView, ahead_of
+from xar_pipeline.envs.grid import ahead_of
+from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout
 from xar_pipeline.evaluation import question
 from xar_pipeline.evaluation.observers import Fact, StudyScenario
 from xar_pipeline.present.conditions import Edge, ModelView
 from xar_pipeline.types import ActionConcept, State, WorldModel
 from xar_pipeline.user_model.candidates import candidate_layouts
+from xar_pipeline.views.keydoor import KeyDoorView
 from xar_pipeline.world_model import enumerate_world_model
 
 if TYPE_CHECKING:

@@ -16,19 +16,15 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from xar_pipeline.envs.egocentric import EgocentricView
+from xar_pipeline.envs.grid import DIRECTION_NAMES, ahead_of, goal_reward
 from xar_pipeline.envs.keydoor import (
     ACTION_NAMES,
-    DIRECTION_NAMES,
     KeyDoorDynamics,
     KeyDoorEnv,
     KeyDoorLayout,
-    KeyDoorView,
-    ahead_of,
     all_layouts,
     cell_at,
     egocentric_images,
-    goal_reward,
     state_label,
 )
 from xar_pipeline.errors import ManifestError
@@ -40,6 +36,8 @@ from xar_pipeline.studies.keydoor.manifest import Manifest
 from xar_pipeline.studies.keydoor.observers import candidate_rooms, study_scenario
 from xar_pipeline.types import State, WorldModel
 from xar_pipeline.user_model import CandidateMaps, UserModelEstimate, parse_query
+from xar_pipeline.views.egocentric import EgocentricView
+from xar_pipeline.views.keydoor import KeyDoorView
 from xar_pipeline.world_model import enumerate_world_model
 
 

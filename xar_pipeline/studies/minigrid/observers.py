@@ -13,8 +13,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Iterable, Sequence
 
-from xar_pipeline.envs.egocentric import EgocentricView
-from xar_pipeline.envs.keydoor import ahead_of
+from xar_pipeline.envs.grid import ahead_of
 from xar_pipeline.envs.minigrid_world import MiniGridDynamics, tracked_objects
 from xar_pipeline.evaluation import question
 from xar_pipeline.evaluation.observers import StudyScenario
@@ -26,6 +25,7 @@ from xar_pipeline.user_model.minigrid import (
     candidate_dynamics,
     candidate_rooms,
 )
+from xar_pipeline.views.egocentric import EgocentricView
 from xar_pipeline.world_model import enumerate_world_model
 
 if TYPE_CHECKING:

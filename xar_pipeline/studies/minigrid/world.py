@@ -19,8 +19,7 @@ from minigrid.core.constants import IDX_TO_COLOR, IDX_TO_OBJECT, STATE_TO_IDX
 from PIL import Image
 
 from xar_pipeline._files import write_atomic
-from xar_pipeline.envs.egocentric import EgocentricView
-from xar_pipeline.envs.keydoor import DIRECTION_NAMES, goal_reward
+from xar_pipeline.envs.grid import DIRECTION_NAMES, goal_reward
 from xar_pipeline.envs.minigrid_world import (
     MiniGridDynamics,
     MiniGridLayout,
@@ -47,6 +46,7 @@ from xar_pipeline.user_model.minigrid import (
     named_goals,
     parse_minigrid_query,
 )
+from xar_pipeline.views.egocentric import EgocentricView
 from xar_pipeline.world_model import enumerate_world_model
 
 #: the user model's one family here (the key/door room's are user_model/candidates.py's)
