@@ -1,3 +1,4 @@
+import re
 import shutil
 from pathlib import Path
 
@@ -19,6 +20,21 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if SLOW_FIXTURES.intersection(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.slow)
+
+
+#: a test module marked slow as a whole (``pytestmark = pytest.mark.slow`` at its top level)
+SLOW_MODULE = re.compile(r"^pytestmark = pytest\.mark\.slow\b", re.MULTILINE)
+
+
+def pytest_ignore_collect(collection_path, config):
+    """Under ``-m "not slow"`` (``make check``), a module marked slow as a whole is not even
+    imported (its imports, hypothesis, Ray, playwright, are a good part of the fast run's
+    time); pytest then does not count its tests as deselected."""
+    if (collection_path.suffix == ".py" and collection_path.name.startswith("test_")
+            and config.getoption("markexpr", "").replace(" ", "") == "notslow"
+            and SLOW_MODULE.search(collection_path.read_text(encoding="utf-8"))):
+        return True
+    return None
 
 
 @pytest.fixture

@@ -7,6 +7,8 @@ import pytest
 from tests.cli import xar
 from tests.tiny_manifest import write_tiny
 
+pytestmark = pytest.mark.slow  # `xar run` of the tiny manifest, in subprocesses
+
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):

@@ -10,6 +10,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import torch
 
 import xar_pipeline
@@ -52,6 +53,7 @@ def finish(process: subprocess.Popen, timeout: float = 300) -> str:
     return out
 
 
+@pytest.mark.slow
 def test_the_embedding_is_the_same_whatever_the_hash_seed():
     graphs = candidate_graphs(candidate_layouts(ROOM, "key"))
     here = WorldModelEmbedder(16, epochs=20, seed=5).fit(graphs).get_embedding()
@@ -83,6 +85,7 @@ def results_of(out) -> dict:
     return {k: v for k, v in results.items() if k not in ("timings", "versions")}
 
 
+@pytest.mark.slow
 def test_run_experiment_in_process_gives_the_clis_results_under_another_hash_seed(tmp_path):
     # small budgets: what matters is that every stage runs, the user model's among them
     manifest = write_tiny(tmp_path / "tiny.yaml",

@@ -173,6 +173,15 @@ class World(Protocol):
         """A PNG of the layout at its start (as ``user_map`` has it, if given)."""
         ...
 
+    def panel_grid(self, room: Any, state: State, shown: set[tuple[str, str]]) -> Any:
+        """The MiniGrid ``Grid`` a panel of ``state`` draws, with only the ``shown`` objects
+        (:class:`~xar_pipeline.present.explain.Depiction`)."""
+        ...
+
+    def scene_phrase(self, scene: Any, room: Any, locations: dict, take: str = "get") -> str:
+        """One scene as a sentence says it: "get the key at location B"."""
+        ...
+
     def action_words(self, layout: Layout, state: State, action: str) -> str:
         """``action`` in ``state`` as a sentence says it ("pick up the key", "turn left")."""
         ...

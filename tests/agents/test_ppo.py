@@ -35,6 +35,7 @@ def observations(n=16, seed=0):
     return np.stack(obs)
 
 
+@pytest.mark.slow
 def test_satisfies_the_policy_protocol(agent):
     assert isinstance(agent, Policy) and agent.n_actions == 5
     probs = agent.action_probs(observations())
@@ -46,6 +47,7 @@ def test_satisfies_the_policy_protocol(agent):
 SPACES = keydoor_spaces(5, "symbolic")
 
 
+@pytest.mark.slow
 def test_save_and_load_keep_the_policy(agent, tmp_path):
     path = agent.save(tmp_path / "policy.zip")
     loaded = PPOAgent.load(path, *SPACES)
@@ -70,6 +72,7 @@ class _CreatesAFile:
         return (open, (self.path, "w"))
 
 
+@pytest.mark.slow
 def test_loading_unpickles_nothing_from_the_file(agent, tmp_path):
     """A zip whose pickled entries would create a file when unpickled: loading it runs none
     of them, and the policy still acts as saved."""
@@ -98,6 +101,7 @@ def test_loading_unpickles_nothing_from_the_file(agent, tmp_path):
                                agent.action_probs(observations()), rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_a_policy_for_another_room_size_is_a_clear_error(agent, tmp_path):
     """The 9 numbers fit any size; a 7x7 view does not fit them: the weights do not load."""
     path = agent.save(tmp_path / "policy.zip")
@@ -105,12 +109,14 @@ def test_a_policy_for_another_room_size_is_a_clear_error(agent, tmp_path):
         PPOAgent.load(path, *keydoor_spaces(5, "egocentric"))
 
 
+@pytest.mark.slow
 def test_same_seed_trains_the_same_policy(agent):
     again, _ = trained()
     np.testing.assert_allclose(again.action_probs(observations()),
                                agent.action_probs(observations()), rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_egocentric_observations_train_too():
     agent, _ = trained("egocentric", steps=256)
     env = KeyDoorEnv(size=5, observation="egocentric")
@@ -153,6 +159,7 @@ def test_evaluate_policy_known_answers(tiny_layout):
         assert evaluate_policy(spinner, rollouts, [tiny_layout], 4, 0).success_rate == 0.0
 
 
+@pytest.mark.slow
 def test_evaluation_does_not_depend_on_the_batch(agent):
     layouts = all_layouts(5)[:5]
     one_by_one = [lambda n: EnvRollouts([KeyDoorEnv(size=5, layouts=layouts) for _ in range(n)])]

@@ -63,6 +63,7 @@ def loaded(path, algorithm, spaces=SPACES):
 
 
 @pytest.mark.parametrize("algorithm", ["ppo", "a2c"])
+@pytest.mark.slow
 def test_actor_critic_gives_its_distributions_probabilities(saved, algorithm):
     model, path = saved[algorithm]
     agent = loaded(path, algorithm)
@@ -73,6 +74,7 @@ def test_actor_critic_gives_its_distributions_probabilities(saved, algorithm):
                                dist.distribution.probs.numpy(), rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_dqn_is_epsilon_greedy_on_its_q_values(saved):
     """As SB3's predict(deterministic=False) acts: the largest Q-value's action with
     probability 1 - eps, any action with eps; its most probable action is predict's greedy."""
@@ -89,6 +91,7 @@ def test_dqn_is_epsilon_greedy_on_its_q_values(saved):
 
 
 @pytest.mark.parametrize("algorithm", sorted(TRAINED))
+@pytest.mark.slow
 def test_the_algorithm_is_read_from_the_saved_settings(saved, algorithm):
     policy = PolicyZip.read(saved[algorithm][1])
     assert policy.algorithm() == algorithm and policy.timesteps == saved[algorithm][0].num_timesteps
@@ -103,6 +106,7 @@ def test_the_algorithm_is_read_from_the_saved_settings(saved, algorithm):
      "Box(0..6, shape (9,), float32)"),
     (keydoor_spaces(5, "egocentric"), "Box(0..4, shape (9,), float32)",
      "Box(0..255, shape (7, 7, 3), uint8)")])
+@pytest.mark.slow
 def test_another_observation_space_is_named_from_the_readable_settings(saved, spaces, expects,
                                                                         gives):
     """A 5x5 room's numbers fit a 7x7 room's weights, but not its bounds: caught before
@@ -144,6 +148,7 @@ def rewritten(path, target, change):
     return target
 
 
+@pytest.mark.slow
 def test_weights_that_do_not_fit_are_found_without_readable_spaces(saved, tmp_path):
     def unreadable(data):
         data["observation_space"] = {":serialized:": data["observation_space"][":serialized:"]}
@@ -164,6 +169,7 @@ class _CreatesAFile:
 
 
 @pytest.mark.parametrize("algorithm", sorted(TRAINED))
+@pytest.mark.slow
 def test_loading_unpickles_nothing_from_the_file(saved, tmp_path, algorithm):
     """Every pickled entry (and one SB3 does not know) would create a file when unpickled:
     loading runs none of them, and the model acts as saved."""
@@ -183,6 +189,7 @@ def test_loading_unpickles_nothing_from_the_file(saved, tmp_path, algorithm):
                                loaded(path, algorithm).action_probs(observations()), rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_classes_from_elsewhere_are_refused(saved, tmp_path):
     def policy_class(data):
         data["policy_class"]["__module__"] = "evil.policies"
@@ -217,6 +224,7 @@ def test_files_that_are_not_sb3_zips_are_clear_errors(tmp_path):
 
 
 @pytest.mark.parametrize("algorithm", sorted(TRAINED))
+@pytest.mark.slow
 def test_an_env_named_in_the_file_is_never_made(saved, tmp_path, monkeypatch, algorithm):
     """SB3's load makes an env of a plain "env" string, and gym.make imports the module it
     names: a module that would create a file on import is not imported."""
@@ -239,6 +247,7 @@ def test_an_env_named_in_the_file_is_never_made(saved, tmp_path, monkeypatch, al
     ({"net_arch": [64], "squash_output": True}, r"policy_kwargs.squash_output is not a setting"),
     ({"net_arch": "wide"}, r"net_arch 'wide' .* is not a list of layer widths"),
 ])
+@pytest.mark.slow
 def test_a_net_the_file_describes_is_bounded_before_it_is_built(saved, tmp_path, kwargs,
                                                                 message):
     """A zip's policy_kwargs size the network SB3 builds and initialises before the weights

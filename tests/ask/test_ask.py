@@ -174,6 +174,7 @@ def test_the_grid_world_answers_with_its_probabilities_of_success(grid_run):
         asker.ask("why left at (0,0)?", condition="wmimp")
 
 
+@pytest.mark.slow
 def test_the_pet_robot_answers_with_its_survival_reasons(tmp_path):
     manifest = load_manifest(EXPERIMENTS / "petrobot_survival.yaml")
     manifest = dataclasses.replace(manifest, agent=dataclasses.replace(

@@ -8,6 +8,8 @@ from playwright.sync_api import sync_playwright
 
 from xar_pipeline.ask.server import create_app, running
 
+pytestmark = pytest.mark.slow  # drives Chromium, against a trained run
+
 #: seconds to wait for an answer: one question is about a second, more on a loaded machine
 ANSWER_TIMEOUT_MS = 180_000
 PANELS_LOADED = "[...document.querySelectorAll('#conditions img')].every(i => i.complete)"

@@ -198,6 +198,7 @@ def test_a_port_in_use_is_one_line(tmp_path):
     taken.close()
 
 
+@pytest.mark.slow
 def test_xar_serve_serves_until_interrupted(served_run):
     """The command a user runs: it answers on loopback, and Ctrl-C stops it cleanly."""
     probe = bound_socket("127.0.0.1", 0)

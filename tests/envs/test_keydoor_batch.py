@@ -29,6 +29,7 @@ def reference(layouts, n_envs, observation, max_steps):
     (6, 2, "symbolic", 100),    # two keys: the nearest one is observed, either can be taken
     (5, 1, "egocentric", 60),   # MiniGrid's 7x7 view
 ])
+@pytest.mark.slow
 def test_the_batched_env_is_the_env_step_for_step(size, n_keys, observation, max_steps):
     layouts = all_layouts(size, n_keys)[:30]
     n_envs, steps = 8, 5000

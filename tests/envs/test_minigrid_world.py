@@ -86,6 +86,7 @@ def test_doorkey_reaches_key_door_and_goal(doorkey):
     assert "yellow_key carried" in graph.nodes[picks[0][1]]["label"]
 
 
+@pytest.mark.slow
 def test_every_edge_is_what_minigrid_does(doorkey):
     # Each state is reached by MiniGrid alone (its shortest action path from the reset, no
     # restore), then each action is stepped in a copy: the edge's next state, reward and end

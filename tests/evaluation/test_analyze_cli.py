@@ -24,6 +24,7 @@ def write(tmp_path, text, name="answers.csv"):
     return path
 
 
+@pytest.mark.slow
 def test_analyze_prints_the_tables_and_writes_json(tmp_path):
     done = xar("analyze", EXAMPLE, "--out", tmp_path / "out")
     assert done.returncode == 0, done.stderr

@@ -9,6 +9,7 @@ from xar_pipeline.envs.keydoor import KeyDoorLayout
 from xar_pipeline.present.report import render
 from xar_pipeline.present.verbal import NO_PLAN, NOTHING_TO_SHOW
 from xar_pipeline.scenario.report import scenario_sections
+from xar_pipeline.studies.keydoor.world import KeyDoorWorld
 from xar_pipeline.scenario.results import (
     ConditionResult,
     MapEstimate,
@@ -30,7 +31,7 @@ NOT_IMPORTANT = ("No step of my plan from here stands out as important, so I hav
 def said(tmp_path, scenes, user):
     ideal = model_view(AGENT_ROOM)
     explanations = explain_scenario(scenes, AGENT_ROOM.room, ideal, ideal, user, {}, tmp_path,
-                                    seed=0)
+                                    seed=0, depiction=KeyDoorWorld(None))
     return {c: (e.text, e.scenes, e.panel_paths, choice)
             for c, (e, choice) in explanations.items()}
 

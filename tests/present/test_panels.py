@@ -4,7 +4,7 @@ import numpy as np
 from PIL import Image
 
 from xar_pipeline.envs.keydoor import KeyDoorLayout
-from xar_pipeline.present.panels import CAPTION_HEIGHT, TILE, render_scene
+from xar_pipeline.present.panels import CAPTION_HEIGHT, TILE, keydoor_grid, render_scene
 from xar_pipeline.types import ActionConcept, Scene, Transition
 
 ROOM = KeyDoorLayout(7, ((1, 5),), (3, 2), (1, 2, 1))
@@ -31,7 +31,8 @@ def test_a_key_scene_shows_the_key_and_the_agent_only(tmp_path):
     take = scene((1, 4, 1, 0, 0), "pickup", (1, 4, 1, 1, 0), "take the key",
                  ["key_ahead", "holding_key"])
     pickup_edge = ((1, 4, 1, 0, 0), "pickup", (1, 4, 1, 1, 0))
-    path = render_scene(ROOM, take, 1, [pickup_edge], [(1, 3)], tmp_path / "p.png")
+    path = render_scene(ROOM, take, 1, [pickup_edge], [(1, 3)], tmp_path / "p.png",
+                        keydoor_grid)
     image = np.asarray(Image.open(path).convert("RGB"))
     assert image.shape == (7 * TILE + CAPTION_HEIGHT, 7 * TILE, 3)
     assert has(cell(image, 1, 5), YELLOW)              # the key, tinted where it can be taken
@@ -48,7 +49,7 @@ def test_a_key_scene_shows_the_key_and_the_agent_only(tmp_path):
 def test_a_door_scene_shows_the_door_in_its_wall_and_not_the_key(tmp_path):
     open_door = scene((2, 2, 0, 1, 0), "open", (2, 2, 0, 1, 1), "open the door", ["door_open"])
     image = np.asarray(Image.open(render_scene(ROOM, open_door, 2, [], [],
-                                               tmp_path / "d.png")).convert("RGB"))
+                                               tmp_path / "d.png", keydoor_grid)).convert("RGB"))
     assert has(cell(image, 3, 2), YELLOW)
     assert has(cell(image, 3, 1), GREY, 5)
     assert not has(cell(image, 1, 5), YELLOW)          # the key is not what this is about

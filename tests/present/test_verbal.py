@@ -3,7 +3,8 @@
 from xar_pipeline.envs.keydoor import KeyDoorLayout
 from xar_pipeline.present.conditions import choose_scenes
 from xar_pipeline.present import explain_scenario
-from xar_pipeline.present.verbal import explain_choice
+from xar_pipeline.present.verbal import explain_choice, scene_phrase
+from xar_pipeline.studies.keydoor.world import KeyDoorWorld
 
 from tests.present.scenes import model_view, scene
 
@@ -25,7 +26,8 @@ SCENES = [
 
 def test_fig7_sentences_say_what_the_papers_say(tmp_path):
     explanations = explain_scenario(SCENES, ROOM, model_view(ROOM), model_view(ROOM),
-                                    model_view(USER_ROOM), LOCATIONS, tmp_path, seed=0)
+                                    model_view(USER_ROOM), LOCATIONS, tmp_path, seed=0,
+                                    depiction=KeyDoorWorld(None))
     said = {c: explanation.text for c, (explanation, _) in explanations.items()}
     assert said["wmimp"] == ("I am going to get the key at location B because there is no key "
                              "at location A now.")
@@ -38,12 +40,13 @@ def test_heading_for_an_object_is_said_as_the_intention():
     choices = choose_scenes([SCENES[0], moving, SCENES[2]], model_view(ROOM), model_view(ROOM),
                             model_view(USER_ROOM), seed=0)
     assert choices["imp"].steps == (2,)
-    assert explain_choice(choices["imp"], [SCENES[0], moving, SCENES[2]], ROOM, LOCATIONS) == "I am going to get the key at location B."
+    assert explain_choice(choices["imp"], [SCENES[0], moving, SCENES[2]], ROOM, LOCATIONS,
+                          say=scene_phrase) == "I am going to get the key at location B."
 
 
 def test_places_without_a_name_are_coordinates():
     choices = choose_scenes(SCENES, model_view(ROOM), model_view(ROOM), model_view(USER_ROOM), seed=0)
-    assert explain_choice(choices["imp"], SCENES, ROOM, {}) == \
+    assert explain_choice(choices["imp"], SCENES, ROOM, {}, say=scene_phrase) == \
         "I am going to get the key at (1,5)."
 
 
@@ -56,7 +59,7 @@ def test_the_whole_plan_names_the_door_and_the_goal():
               [("goal_ahead", 1, 0), ("goal_right", 0, 0)], True),
     ]
     choices = choose_scenes(rest, model_view(ROOM), model_view(ROOM), None, seed=0)
-    assert explain_choice(choices["all"], rest, ROOM, LOCATIONS) == (
+    assert explain_choice(choices["all"], rest, ROOM, LOCATIONS, say=scene_phrase) == (
         "After going straight south, I am going to pick up the key at location B, open the "
         "door at (3,2), and reach the goal at (5,5).")
 
@@ -73,5 +76,5 @@ def test_scenes_read_back_from_results_json_still_reach_the_goal():
     read_back = [Scene.from_dict(s.to_dict()) for s in (before, goal_step)]
     assert read_back == [before, goal_step] and read_back[1].transition.terminated
     choices = choose_scenes(read_back, model_view(ROOM), model_view(ROOM), None, seed=0)
-    assert explain_choice(choices["all"], read_back, ROOM, LOCATIONS) == (
+    assert explain_choice(choices["all"], read_back, ROOM, LOCATIONS, say=scene_phrase) == (
         "I am going to go straight south and reach the goal at (5,5).")

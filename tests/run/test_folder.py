@@ -53,6 +53,7 @@ def run_copy(forced, tmp_path):
     return shutil.copytree(forced.out, tmp_path / "out")
 
 
+@pytest.mark.slow
 def test_a_folder_that_is_not_an_xar_run_is_refused_and_force_uses_it(forced):
     refused = forced.refused
     assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1
@@ -67,6 +68,7 @@ def test_a_folder_that_is_not_an_xar_run_is_refused_and_force_uses_it(forced):
         assert (forced.out / name).read_text() == text
 
 
+@pytest.mark.slow
 def test_a_changed_manifest_leaves_no_file_of_the_old_one(run_copy, tmp_path):
     """Rerun with the scenario renamed: the training is reused, the old scenario's panels go,
     the temporary files of a killed write go, files xar did not write stay."""
@@ -88,6 +90,7 @@ def test_a_changed_manifest_leaves_no_file_of_the_old_one(run_copy, tmp_path):
                ["panels"])
 
 
+@pytest.mark.slow
 def test_a_policy_copied_from_another_run_is_refused_by_name(run_copy, tmp_path):
     from xar_pipeline.agents import PPOAgent
     from xar_pipeline.envs.keydoor import all_layouts
@@ -131,6 +134,7 @@ def _marker_a_list(out):
     (_marker_without("sha256"), "training.json: not a training marker written by xar"),
     (_marker_a_list, "training.json: not a training marker written by xar"),
 ])
+@pytest.mark.slow
 def test_a_damaged_training_is_one_clear_line(run_copy, damage, named, capsys):
     """The CLI in process (a subprocess per case costs seconds of imports): an exception
     other than its clean exit would fail the test."""
@@ -141,6 +145,7 @@ def test_a_damaged_training_is_one_clear_line(run_copy, damage, named, capsys):
     assert error.startswith("xar: error: ") and named in error
 
 
+@pytest.mark.slow
 def test_a_retrain_killed_after_the_new_policy_leaves_no_old_results(run_copy, tmp_path,
                                                                       monkeypatch):
     """Another budget trains again; killed once the new policy is written, the folder must not
@@ -226,6 +231,7 @@ def test_a_failed_run_removes_nothing(tmp_path):
     assert not (out / "panels").exists()
 
 
+@pytest.mark.slow
 def test_an_older_marker_without_hashes_reads_as_another_training(run_copy):
     """A marker of an older xar (no SHA-256, another fingerprint format): train again."""
     from xar_pipeline.run.training import TRAINING_MARKER, load_finished_training
@@ -238,6 +244,7 @@ def test_an_older_marker_without_hashes_reads_as_another_training(run_copy):
 
 
 @pytest.mark.parametrize("cut", [0, 10, 1000, -10])
+@pytest.mark.slow
 def test_a_cut_policy_or_experience_is_a_run_folder_error(forced, tmp_path, cut):
     from xar_pipeline.agents.ppo import PPOAgent
     from xar_pipeline.envs.keydoor import keydoor_spaces

@@ -305,6 +305,7 @@ def _one_line_error(done: subprocess.CompletedProcess, message: str) -> None:
      "holds; give no manifest, --set or --out with it"),
     (("{missing}",), "missing.yaml"),
 ])
+@pytest.mark.slow
 def test_cli_refusals_are_one_line_before_ray(tmp_path, args, message):
     tiny = write_tiny(tmp_path / "tiny.yaml")
     out = tmp_path / "out"
@@ -316,6 +317,7 @@ def test_cli_refusals_are_one_line_before_ray(tmp_path, args, message):
     assert not out.exists()  # nothing planned, nothing written
 
 
+@pytest.mark.slow
 def test_cli_aggregate_of_a_folder_that_is_no_sweep(tmp_path):
     (tmp_path / "runs").mkdir()
     (tmp_path / "runs" / "seed-0").mkdir()
@@ -330,6 +332,7 @@ def test_cli_aggregate_of_a_folder_that_is_no_sweep(tmp_path):
     _one_line_error(done, "not a sweep plan xar wrote")
 
 
+@pytest.mark.slow
 def test_cli_all_finished_starts_no_ray(tmp_path):
     """A sweep whose every run is finished only aggregates: no Ray started, exit 0."""
     tiny = write_tiny(tmp_path / "tiny.yaml")
@@ -366,6 +369,7 @@ def test_cli_all_finished_starts_no_ray(tmp_path):
     assert summary["runs"] == 3 and summary["finished"] == 3
 
 
+@pytest.mark.slow
 def test_cli_two_sweeps_into_one_folder_are_refused(tmp_path):
     """The folder is locked by the sweep running into it (flock on the folder itself)."""
     import fcntl

@@ -51,6 +51,8 @@ from benchmarks.compare_runs import compare
 
 from tests.tiny_manifest import write_tiny
 
+pytestmark = pytest.mark.slow  # starts Ray (a local one and a cluster)
+
 RAY = Path(sys.executable).with_name("ray")
 SEEDS = (2, 3)  # seed 3 is the tiny manifest's own: the session's tiny_run is a plain run of it
 #: a temporary file of an atomic write (xar_pipeline._files): .NAME.<12 hex>[.ext]

@@ -22,6 +22,8 @@ from xar_pipeline.ask.server import create_app, running
 from xar_pipeline.evaluation.analyze import analyze_answers, read_answers
 from xar_pipeline.user_study.prepare import prepare_study
 
+pytestmark = pytest.mark.slow  # drives Chromium, against a trained run
+
 PARTICIPANTS = 6  # the tiny run has six conditions and one scenario: one visit each
 #: the one console error a finished participant's browser logs: Chromium reports any 4xx main
 #: document, and the thank-you page is a 410 (Gone)

@@ -8,9 +8,13 @@ same port; a POST that failed is sent again, unchanged, until acknowledged.
 
 from __future__ import annotations
 
+import pytest
+
 from benchmarks.study_load import participants_for, run_load
 
 from xar_pipeline.user_study.prepare import prepare_study
+
+pytestmark = pytest.mark.slow  # starts and kills `xar serve`
 
 CLIENTS, SECONDS, KILL_AT = 8, 6.0, 3.0
 

@@ -5,19 +5,35 @@ the agent's model place differently (:func:`object_differences`)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Any, Iterable, Mapping, Protocol, Sequence
 
 from xar_pipeline.envs.grid import ahead_of, cell_at_offset
 from xar_pipeline.present.conditions import ACTED_ON, Choice, Edge, ModelView, choose_scenes
 from xar_pipeline.types import ActionConcept, Explanation, Scene
 
 
+class Depiction(Protocol):
+    """How a world's room is drawn in a panel and its scenes said in a sentence (the world
+    gives it: :class:`~xar_pipeline.world.World`)."""
+
+    def panel_grid(self, room: Any, state: tuple, shown: set[tuple[str, str]]) -> Any:
+        """The MiniGrid ``Grid`` a panel of ``state`` draws, with only the ``shown``
+        ``(kind, colour)`` objects (:func:`~xar_pipeline.present.panels.shown_objects`)."""
+        ...
+
+    def scene_phrase(self, scene: Scene, room: Any, locations: Mapping[str, tuple[int, int]],
+                     take: str = "get") -> str:
+        """One scene as a sentence says it: "get the key at location B"."""
+        ...
+
+
 def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: ModelView,
                      user: ModelView | None, locations: Mapping[str, tuple[int, int]],
-                     folder: Path, seed: int, moved: Sequence[ObjectAt] | None = None
-                     ) -> dict[str, tuple[Explanation, Choice]]:
+                     folder: Path, seed: int, moved: Sequence[ObjectAt] | None = None, *,
+                     depiction: Depiction) -> dict[str, tuple[Explanation, Choice]]:
     """Every condition's explanation of one scenario: its scenes, its sentence, its panels
-    (``folder/<condition>_<n>.png``), and the choice behind it.
+    (``folder/<condition>_<n>.png``), and the choice behind it; ``depiction`` draws the
+    room and says its scenes.
 
     Panels mark where each scene's change is possible in the agent's learned world model,
     the robot's own recognition of the room. Where a condition's scene differs for the user,
@@ -52,8 +68,10 @@ def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: M
             known = differs and moved and moved[0][0] in about
             denied, revealed = ([moved[0]], [moved[1]]) if known else ((), ())
         crossed = tuple(cell for _, cell in denied)
-        panels = render_strip(room, shown, possible, crossed, folder, condition)
-        text = explain_choice(choice, scenes, room, locations, denied, revealed)
+        panels = render_strip(room, shown, possible, crossed, folder, condition,
+                              depiction.panel_grid)
+        text = explain_choice(choice, scenes, room, locations, denied, revealed,
+                              depiction.scene_phrase)
         explanations[condition] = (
             Explanation(condition, tuple(shown), text, tuple(panels), crossed), choice)
     return explanations

@@ -15,7 +15,7 @@ take the key", so a strip reads in order.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 from minigrid.core.grid import Grid
@@ -36,6 +36,8 @@ POSSIBLE_ALPHA = 0.35
 IMPOSSIBLE = (255, 40, 40)
 
 
+#: a room's grid in a state, with only the shown ``(kind, colour)`` objects
+GridOf = Callable[[Any, tuple, set[tuple[str, str]]], Grid]
 #: what a MiniGrid room always shows: its structure, not the things a scene is about
 STRUCTURE = frozenset({"wall", "lava", "floor"})
 
@@ -95,13 +97,14 @@ def _is_shown(obj: WorldObj, shown: set[tuple[str, str]]) -> bool:
 
 
 def render_scene(room, scene: Scene, number: int, possible: Iterable[Edge],
-                 crossed: Iterable[tuple[int, int]], path: str | Path, tile: int = TILE) -> Path:
-    """Write the panel of ``scene`` to ``path``: ``room`` a :class:`KeyDoorLayout` or a
-    MiniGrid env's :class:`~xar_pipeline.envs.minigrid_world.MiniGridDynamics`; ``crossed``
+                 crossed: Iterable[tuple[int, int]], path: str | Path, grid_of: GridOf,
+                 tile: int = TILE) -> Path:
+    """Write the panel of ``scene`` to ``path``: ``grid_of(room, state, shown)`` is the room's
+    grid (:func:`keydoor_grid` of a :class:`KeyDoorLayout`, :func:`minigrid_grid` of a
+    MiniGrid env's :class:`~xar_pipeline.envs.minigrid_world.MiniGridDynamics`); ``crossed``
     are cells where the user expects an object the room does not have."""
     state = scene.transition.state
-    shown = shown_objects(scene)
-    grid = (keydoor_grid if isinstance(room, KeyDoorLayout) else minigrid_grid)(room, state, shown)
+    grid = grid_of(room, state, shown_objects(scene))
     width, height = grid.width * tile, grid.height * tile
     image = grid.render(tile, (state[0], state[1]), state[2]).astype(float)
     for x, y in marked_cells(possible):
@@ -140,11 +143,12 @@ def caption_lines(text: str, font, width: float) -> list[str]:
 
 
 def render_strip(room, scenes: Sequence[Scene], possible: Sequence[Sequence[Edge]],
-                 crossed: Sequence[tuple[int, int]], folder: Path, prefix: str) -> list[Path]:
+                 crossed: Sequence[tuple[int, int]], folder: Path, prefix: str,
+                 grid_of: GridOf) -> list[Path]:
     """The panels (1)..(n) of one explanation, ``folder/prefix_1.png``...; the user's
     wrong expectations are crossed on the first panel, the scene they are about."""
     return [render_scene(room, scene, n, marks, crossed if n == 1 else (),
-                         folder / f"{prefix}_{n}.png")
+                         folder / f"{prefix}_{n}.png", grid_of)
             for n, (scene, marks) in enumerate(zip(scenes, possible), start=1)]
 
 

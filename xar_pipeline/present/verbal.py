@@ -99,8 +99,10 @@ def nothing_to_show(choice: Choice, scenes: Sequence[Scene]) -> str:
 
 def explain_choice(choice: Choice, scenes: Sequence[Scene], room,
                    locations: Mapping[str, Cell], denied: Sequence[tuple[str, Cell]] = (),
-                   revealed: Sequence[tuple[str, Cell]] = ()) -> str:
-    """The sentence of one condition (§IV-E's forms).
+                   revealed: Sequence[tuple[str, Cell]] = (), say=None) -> str:
+    """The sentence of one condition (§IV-E's forms); ``say(scene, room, locations, take)``
+    says one scene in the room's world (:func:`scene_phrase` for the key/door room,
+    :func:`object_phrase` for a MiniGrid env's).
 
     - one scene that differs for the user (wmimp, compwm, incompwm), with the objects the
       user's map has and the room has not (``denied``) or the reverse (``revealed``): "I am
@@ -116,12 +118,8 @@ def explain_choice(choice: Choice, scenes: Sequence[Scene], room,
     chosen = [by_step[step] for step in choice.steps]
     if not chosen:
         return nothing_to_show(choice, scenes)
-    if isinstance(room, KeyDoorLayout):
-        def phrase(scene: Scene, take: str = "get") -> str:
-            return scene_phrase(scene, room, locations, take)
-    else:  # any MiniGrid env's room: the concept's own words and objects
-        def phrase(scene: Scene, take: str = "get") -> str:
-            return object_phrase(scene, room, locations, take)
+    def phrase(scene: Scene, take: str = "get") -> str:
+        return say(scene, room, locations, take)
     if choice.condition == "all":
         return sequence_sentence(chosen, phrase, locations)
     sentence = f"I am going to {phrase(chosen[0])}"
@@ -208,19 +206,29 @@ def thing_ahead(room, state) -> str:
     return found.type if found.type in ("goal", "lava", "wall") else f"{found.color} {found.type}"
 
 
-def action_words(room, state, action: str) -> str:
-    """``action`` in ``state`` as a direct answer says it: "turn left", "go forward", "pick up
-    the key" (the thing ahead named where the action acts on it), "open the door"."""
-    if action in ("left", "right"):
-        return f"turn {action}"
-    if action == "forward":
-        return "go forward"
-    if isinstance(room, KeyDoorLayout):
-        ahead = cell_at(room, state, *ahead_of(state))
-        if action == "pickup":
-            return "pick up the key" if ahead == "key" else "pick up"
-        return "open the door" if ahead in ("door", "open_door") else "open"
-    thing = thing_ahead(room, state)  # any MiniGrid env's room
+def action_words(room: KeyDoorLayout, state, action: str) -> str:
+    """``action`` in ``state`` of the key/door room as a direct answer says it: "turn left",
+    "go forward", "pick up the key" (the thing ahead named where the action acts on it),
+    "open the door"."""
+    if action in ("left", "right", "forward"):
+        return move_words(action)
+    ahead = cell_at(room, state, *ahead_of(state))
+    if action == "pickup":
+        return "pick up the key" if ahead == "key" else "pick up"
+    return "open the door" if ahead in ("door", "open_door") else "open"
+
+
+def move_words(action: str) -> str:
+    """A move as a direct answer says it: "turn left", "go forward"."""
+    return "go forward" if action == "forward" else f"turn {action}"
+
+
+def object_action_words(room, state, action: str) -> str:
+    """``action`` in ``state`` of any MiniGrid env's room as a direct answer says it: "pick
+    up the yellow key", "open the yellow door", "drop what I carry"."""
+    if action in ("left", "right", "forward"):
+        return move_words(action)
+    thing = thing_ahead(room, state)
     if action == "pickup":
         return f"pick up the {thing}" if thing not in ("floor", "wall", "goal", "lava") \
             else "pick up"

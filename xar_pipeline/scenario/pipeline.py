@@ -196,7 +196,7 @@ def explain_conditions(world: World, room, scenes: Sequence[Scene], models: Room
     explanations = explain_scenario(
         scenes, room, model_view(world, models.learned[room.layout_id], room),
         model_view(world, models.ideal[room.layout_id], room), user_view, locations, folder,
-        seed, moved)
+        seed, moved, depiction=world)
     return {name: ConditionResult(choice, explanation.text,
                                   tuple(str(p.relative_to(out)) for p in explanation.panel_paths),
                                   explanation.crossed)

@@ -71,6 +71,7 @@ def test_each_task_seeds_from_its_own_branch_of_the_root_seed():
     assert seeds(GridManifest("t"), "deterministic")["agent"] == 4088532484
 
 
+@pytest.mark.slow
 def test_a_policy_that_loops_runs_and_each_task_logs_a_line(tmp_path):
     # Bumping at the edges and no aversive state: a near-greedy agent after 3 episodes loops,
     # where I - M of an unbounded exact solve is singular.

@@ -35,6 +35,7 @@ def grid_run(tmp_path_factory):
     return manifest, folder / "out", done
 
 
+@pytest.mark.slow
 def test_run_writes_the_run_folder(grid_run):
     _, out, done = grid_run
     results = json.loads((out / "results.json").read_text())
@@ -88,6 +89,7 @@ def test_run_writes_the_run_folder(grid_run):
     assert "deterministic: success rate" in done.stdout
 
 
+@pytest.mark.slow
 def test_same_seed_gives_the_same_results(grid_run, tmp_path):
     manifest, out, _ = grid_run
     again = run_experiment(load_manifest(manifest), tmp_path / "again", log=lambda m: None)

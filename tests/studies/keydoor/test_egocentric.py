@@ -10,6 +10,8 @@ from xar_pipeline.run import parse_manifest, run_experiment
 
 from tests.tiny_manifest import TINY
 
+pytestmark = pytest.mark.slow  # trains PPO (24,576 steps) and runs the study
+
 
 @pytest.fixture(scope="module")
 def egocentric_run(tmp_path_factory):

@@ -25,6 +25,8 @@ from xar_pipeline.run.training import (
     policy_record,
 )
 
+pytestmark = pytest.mark.slow  # trains with SB3, then `xar run`
+
 SCRIPT = Path(__file__).parents[3] / "docs" / "train_elsewhere.py"
 #: the tiny manifest, explaining instead of training; no Monte Carlo check and no observers,
 #: so that the run takes a few seconds whatever the tiny policy's plan

@@ -146,9 +146,10 @@ def test_ten_questions_from_the_terminal(run, results):
         assert_whole(answer, run)
     # MiniGrid's state: x, y, direction, the carried object's type and colour, the door
     start, key, door = answers[0]["state"], answers[2]["state"], answers[3]["state"]
-    assert start[:3] == [1, 2, 3] and start[3:5] == [0, 0]
-    assert key[:3] == [2, 1, 0] and key[3:5] != [0, 0] and key[5:] == start[5:]
-    assert door[3:5] == key[3:5] and door[5:] != key[5:]
+    # carried, and each door's state (MiniGrid's: 0 open, 2 locked), then the key's cell
+    assert start[:3] == [1, 2, 3] and start[3:5] == [0, 0] and start[5] == 2
+    assert key[:3] == [2, 1, 0] and key[3:5] != [0, 0] and key[5] == 2 and key[6:] != start[6:]
+    assert door[3:5] == key[3:5] and door[5] == 0 and door[6:] == key[6:]
     # the robot's plan from the doorway, the key carried: on to the goal, through the door
     assert answers[4]["plan"][-1]["next_state"][:2] == [4, 4]
     assert "carrying the yellow key" in answers[4]["plan"][0]["words"]

@@ -58,6 +58,7 @@ def explained(elsewhere, tmp_path_factory) -> Path:
     return folder / "run"
 
 
+@pytest.mark.slow
 def test_an_agent_trained_elsewhere_is_explained_without_training(explained, elsewhere):
     results = json.loads((explained / "results.json").read_text())
     source = results["policy"]["source"]
@@ -69,6 +70,7 @@ def test_an_agent_trained_elsewhere_is_explained_without_training(explained, els
     assert results["policy"]["new_layouts"] is None  # which layouts it saw is not known
 
 
+@pytest.mark.slow
 def test_world_models_are_graphml_of_minigrid_states(explained):
     results = json.loads((explained / "results.json").read_text())
     entry = results["world_models"]["s1"]
@@ -79,6 +81,7 @@ def test_world_models_are_graphml_of_minigrid_states(explained):
     assert entry["learned"]["nodes"] <= entry["ideal"]["nodes"]
 
 
+@pytest.mark.slow
 def test_scenes_conditions_panels_and_report(explained):
     results = json.loads((explained / "results.json").read_text())
     (scenario,) = results["scenarios"]
@@ -97,6 +100,7 @@ def test_scenes_conditions_panels_and_report(explained):
     assert ENV in report and "Scenario s1" in report
 
 
+@pytest.mark.slow
 def test_the_users_map_is_estimated_and_the_conditions_compare_with_it(explained):
     results = json.loads((explained / "results.json").read_text())
     user = results["scenarios"][0]["user_model"]
@@ -114,6 +118,7 @@ def test_the_users_map_is_estimated_and_the_conditions_compare_with_it(explained
     assert conditions["wmimp"]["crossed"] == [[1, 1]]
 
 
+@pytest.mark.slow
 def test_explain_gives_the_typed_results_the_cli_writes(explained, elsewhere, tmp_path):
     run = explain(elsewhere, ENV, tmp_path / "api", env_seeds=[3], eval_episodes=10,
                   held_out_seeds=10, importance=SMALL["importance"],
@@ -126,6 +131,7 @@ def test_explain_gives_the_typed_results_the_cli_writes(explained, elsewhere, tm
         [s["concept"] for s in cli["scenarios"][0]["scenes"]]
 
 
+@pytest.mark.slow
 def test_a_tiny_training_of_its_own_is_reused_by_a_rerun(tmp_path):
     data = {**SMALL, "importance": None,
             "training": {"total_timesteps": 512, "n_steps": 64, "n_envs": 2, "batch_size": 64,
@@ -177,6 +183,7 @@ def test_a_manifest_mistake_is_one_line_naming_the_field(change, says):
     assert "\n" not in message and says in message, message
 
 
+@pytest.mark.slow
 def test_a_policy_that_does_not_fit_the_env_is_one_line(elsewhere, tmp_path):
     manifest = tmp_path / "m.yaml"
     manifest.write_text(yaml.safe_dump({

@@ -85,6 +85,7 @@ def preferences(tmp_path_factory):
     return out, json.loads((out / "results.json").read_text()), done
 
 
+@pytest.mark.slow
 def test_the_learnt_survival_policy_is_the_papers(survival):
     results = survival.results
     # Play at high battery, charge at low battery, and at the lowest level play: the charger
@@ -98,6 +99,7 @@ def test_the_learnt_survival_policy_is_the_papers(survival):
     assert q["P0"]["charge"] == 0.0 < q["P0"]["play"]  # the walk from 0 always kills
 
 
+@pytest.mark.slow
 def test_survival_probability_of_success_and_importance(survival):
     success, importance = survival.results["success"], survival.results["importance"]
     ideal = success["ideal_model"]
@@ -126,6 +128,7 @@ def test_survival_probability_of_success_and_importance(survival):
         assert row[SURVIVAL_ACTIONS[1 - chosen]] == 0.0
 
 
+@pytest.mark.slow
 def test_survival_explanations(survival):
     by_state = {e["state"]: e for e in survival.results["explanations"]}
     p2 = by_state["P2"]
@@ -143,6 +146,7 @@ def test_survival_explanations(survival):
                                              "at 2, I would expect ")
 
 
+@pytest.mark.slow
 def test_survival_run_folder(survival):
     out, results = survival.out_dir, survival.results
     for key in ("xar_version", "seed", "manifest", "versions", "timings", "policy"):
@@ -159,6 +163,7 @@ def test_survival_run_folder(survival):
     assert page.count("data:image/png;base64,") == 3 and "keeping me alive" in page
 
 
+@pytest.mark.slow
 def test_each_user_s_favourite_sequence_is_recovered(preferences):
     _, results, done = preferences
     users = results["users"]
@@ -170,6 +175,7 @@ def test_each_user_s_favourite_sequence_is_recovered(preferences):
     assert "recovered the favourite" in done.stdout
 
 
+@pytest.mark.slow
 def test_exploiting_episodes_are_longer_than_learning_ones(preferences):
     out, results, _ = preferences
     for user in results["users"].values():
@@ -183,6 +189,7 @@ def test_exploiting_episodes_are_longer_than_learning_ones(preferences):
     assert "Fig. 5" in page and "being stroked" in page
 
 
+@pytest.mark.slow
 def test_recovery_over_many_seeds():
     """Not one lucky seed: each user's favourite is recovered in most of 40 seeds (about 90%
     with these settings; a learner that did not learn would hit a 3-behaviour sequence about
@@ -198,6 +205,7 @@ def test_recovery_over_many_seeds():
         assert hits >= 30, (user.name, hits)
 
 
+@pytest.mark.slow
 def test_same_manifest_same_results(tmp_path, preferences):
     # Across processes: the subprocess's run and this one.
     out, results, _ = preferences
@@ -212,6 +220,7 @@ def test_same_manifest_same_results(tmp_path, preferences):
         json.loads((tmp_path / "second" / "results.json").read_text()))
 
 
+@pytest.mark.slow
 def test_results_json_reads_back_into_the_types_that_wrote_it(survival, preferences):
     """from_dict(results.json).to_dict() is results.json again, key order included, and the
     typed values carry what the report reads."""
@@ -228,6 +237,7 @@ def test_results_json_reads_back_into_the_types_that_wrote_it(survival, preferen
     assert users["A"].sessions[-1].name == "exploiting"
 
 
+@pytest.mark.slow
 def test_bad_manifests_get_one_line(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\nenv: {id: aibo_preferences}\n"

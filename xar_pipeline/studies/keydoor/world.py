@@ -30,8 +30,8 @@ from xar_pipeline.envs.keydoor import (
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.importance import RewardModel, SubjectiveView
 from xar_pipeline.present import ModelView
-from xar_pipeline.present.panels import render_room
-from xar_pipeline.present.verbal import action_words
+from xar_pipeline.present.panels import keydoor_grid, render_room
+from xar_pipeline.present.verbal import action_words, scene_phrase
 from xar_pipeline.studies.keydoor.manifest import Manifest
 from xar_pipeline.studies.keydoor.observers import candidate_rooms, study_scenario
 from xar_pipeline.types import State, WorldModel
@@ -171,6 +171,12 @@ class KeyDoorWorld:
     def render_room(self, layout: KeyDoorLayout, path: Path, user_map: KeyDoorLayout | None = None,
                     coordinates: bool = False) -> Path:
         return render_room(self.map_room(layout, user_map), path, coordinates=coordinates)
+
+    def panel_grid(self, room: KeyDoorLayout, state: State, shown: set[tuple[str, str]]):
+        return keydoor_grid(room, state, shown)
+
+    def scene_phrase(self, scene, room: KeyDoorLayout, locations, take: str = "get") -> str:
+        return scene_phrase(scene, room, locations, take)
 
     def action_words(self, room: KeyDoorLayout, state: State, action: str) -> str:
         return action_words(room, state, action)

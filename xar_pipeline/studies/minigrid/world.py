@@ -30,7 +30,8 @@ from xar_pipeline.envs.minigrid_world import (
 from xar_pipeline.errors import ManifestError, QueryError
 from xar_pipeline.importance import RewardModel
 from xar_pipeline.present import ModelView
-from xar_pipeline.present.verbal import action_words, thing_ahead
+from xar_pipeline.present.panels import minigrid_grid
+from xar_pipeline.present.verbal import object_action_words, object_phrase, thing_ahead
 from xar_pipeline.studies.minigrid.manifest import MiniGridManifest
 from xar_pipeline.studies.minigrid.observers import (
     map_dynamics,
@@ -197,8 +198,14 @@ class MiniGridWorld:
         frame = Image.fromarray(room.env.unwrapped.get_frame(highlight=False))
         return write_atomic(path, lambda tmp: frame.save(tmp, format="PNG"))
 
+    def panel_grid(self, room: MiniGridDynamics, state: State, shown: set[tuple[str, str]]):
+        return minigrid_grid(room, state, shown)
+
+    def scene_phrase(self, scene, room: MiniGridDynamics, locations, take: str = "get") -> str:
+        return object_phrase(scene, room, locations, take)
+
     def action_words(self, room: MiniGridDynamics, state: State, action: str) -> str:
-        return action_words(room, state, action)
+        return object_action_words(room, state, action)
 
     def futile(self, room: MiniGridDynamics, state: State, action: str) -> str | None:
         """Why ``action`` would change nothing in ``state`` (None if it would)."""
