@@ -61,15 +61,21 @@ def panel_facts(panels: Sequence[tuple[ActionConcept | None, Iterable[Edge]]],
                 impossible: Iterable[Edge] = (), observed: Observed = lambda s: s
                 ) -> list[list[Fact]]:
     """The facts of each panel ``(concept, edges)``: each edge realizes the concept (or, with
-    no concept, is a possible move); on the first panel, each ``impossible`` edge is not a
-    possible move at all (there is no object where the panel crosses a cell)."""
+    no concept, is a possible move); on the first panel, each ``impossible`` move, already in
+    observed states (they are the user's map's: :func:`observed_edges`), is not a possible
+    move at all (there is no object where the panel crosses a cell)."""
     facts = []
     for number, (concept, edges) in enumerate(panels):
         shown = [Fact(observed(s), a, observed(t), True, concept) for s, a, t in sorted(edges)]
         if number == 0:
-            shown += [Fact(observed(s), a, observed(t), False) for s, a, t in sorted(impossible)]
+            shown += [Fact(s, a, t, False) for s, a, t in impossible]
         facts.append(shown)
     return facts
+
+
+def observed_edges(edges: Iterable[Edge], observed: Observed) -> list[Edge]:
+    """``edges`` in observed states, in the edges' order."""
+    return [(observed(s), a, observed(t)) for s, a, t in sorted(edges)]
 
 
 def question_scenario(scenario: Any, learned: ModelView,
@@ -82,7 +88,8 @@ def question_scenario(scenario: Any, learned: ModelView,
 
     Each condition's explanation is :func:`panel_facts` of its chosen scenes (marked by
     :func:`~xar_pipeline.present.scene_marks` in ``learned``, the robot's learned model of
-    the room) and the moves its crosses deny (``crossed_edges(cells)``, in the user's map);
+    the room, seen by ``observed``) and the moves its crosses deny (``crossed_edges(cells)``,
+    the user's map's, in its observed states);
     ``maps(concepts)`` gives the candidate maps, by name, with the concepts shown."""
     if not scenario.user_model or not scenario.conditions:
         return None

@@ -95,8 +95,10 @@ def candidate_maps(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorL
 def panel_facts(panels: Sequence[tuple[ActionConcept | None, Iterable[Edge]]],
                 impossible: Iterable[Edge] = ()) -> list[list[Fact]]:
     """The facts of each panel ``(concept, edges)``, in observed states
-    (:func:`xar_pipeline.evaluation.question.panel_facts`)."""
-    return question.panel_facts(panels, impossible, observed_state)
+    (:func:`xar_pipeline.evaluation.question.panel_facts`); ``impossible``: the raw moves a
+    cross denies."""
+    return question.panel_facts(panels, question.observed_edges(impossible, observed_state),
+                                observed_state)
 
 
 def crossed_edges(user_room: KeyDoorLayout, crossed: Iterable[tuple[int, int]]) -> set[Edge]:
@@ -119,7 +121,9 @@ def study_scenario(scenario: ScenarioResult, learned: ModelView, n_maps: int = 4
         return None
     room = scenario.layout.room
     return question.question_scenario(
-        scenario, learned, lambda cells: crossed_edges(user.estimate.room, cells),
+        scenario, learned,
+        lambda cells: question.observed_edges(crossed_edges(user.estimate.room, cells),
+                                              observed_state),
         lambda concepts: candidate_maps(scenario.layout, user.family,
                                         [user.true, user.estimate.room], concepts, n_maps,
                                         view_of),

@@ -4,9 +4,11 @@ answer it, on the shared machinery of :mod:`xar_pipeline.evaluation.question`.
 The maps are rooms with one object elsewhere (:mod:`xar_pipeline.user_model.minigrid`): the
 robot's own room first (the right answer), then the user's map and the estimate, then the
 other candidates in their order. A picture shows the agent's pose, what it carries and which
-doors are open, but not where every other object lies: states are compared as
-:func:`observed_state` has them, so that a key taken in one map and the same key taken in a
-map where it lay elsewhere are one picture.
+doors are open, and of the other objects only whether each lies where the room starts it, is
+carried, or lies elsewhere (dropped): states are compared as :func:`observed_state` has them,
+each map's against its own start. So "the agent faces the key where the room has it" is one
+picture in every map (a map with the key elsewhere has no such move there), and "there is no
+key at A now" is not contradicted by a map in which the robot could drop the key at A later.
 """
 
 from __future__ import annotations
@@ -14,7 +16,13 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Iterable, Sequence
 
 from xar_pipeline.envs.grid import ahead_of
-from xar_pipeline.envs.minigrid_world import MiniGridDynamics, tracked_objects
+from xar_pipeline.envs.minigrid_world import (
+    CARRIED,
+    GONE,
+    IN_BOX,
+    MiniGridDynamics,
+    tracked_objects,
+)
 from xar_pipeline.evaluation import question
 from xar_pipeline.evaluation.observers import StudyScenario
 from xar_pipeline.present.conditions import ACTED_ON, Edge, ModelView
@@ -34,6 +42,9 @@ if TYPE_CHECKING:
 
 #: agent x, y, direction, carried type, carried colour: then one int per door
 AGENT_FIELDS = 5
+#: where a movable object is, as a picture tells it: at its start cell, carried, elsewhere,
+#: in its box, gone (an opened box)
+AT_START, HELD, ELSEWHERE, BOXED, OPENED = range(5)
 
 
 def map_id(user_map: MovedObject | RoomAsIs) -> str:
@@ -43,10 +54,20 @@ def map_id(user_map: MovedObject | RoomAsIs) -> str:
     return "as-is"
 
 
-def observed_state(n_doors: int):
-    """A state as a picture shows it: the agent's pose, what it carries and the doors."""
+def observed_state(room: MiniGridDynamics):
+    """How a picture shows a state of ``room``: the agent's pose, what it carries, the doors,
+    and of each movable object whether it lies at its start cell in ``room``, is carried, or
+    lies elsewhere (:data:`AT_START` ...)."""
+    head = AGENT_FIELDS + sum(o.type == "door" for o in tracked_objects(room.env))
+    start = room.start_states()[0]
+    starts = [tuple(start[i:i + 2]) for i in range(head, len(start), 2)]
+    special = {CARRIED: HELD, IN_BOX: BOXED, GONE: OPENED}
+
     def observed(state: State) -> State:
-        return tuple(state[:AGENT_FIELDS + n_doors])
+        places = [tuple(state[i:i + 2]) for i in range(head, len(state), 2)]
+        return tuple(state[:head]) + tuple(
+            AT_START if place == begin else special.get(place, ELSEWHERE)
+            for place, begin in zip(places, starts))
     return observed
 
 
@@ -77,28 +98,30 @@ def candidate_maps(world: MiniGridWorld, room: MiniGridDynamics, believed: Seque
                    concepts: Iterable[ActionConcept], n_maps: int = 4) -> dict[str, WorldModel]:
     """The maps of a question 1, by :func:`map_id`: observed ideal world models whose edges
     list which of ``concepts`` they realize there, seen through each map's own view."""
-    observed, concepts = _observed(room), list(concepts)
+    concepts = list(concepts)
     maps = {}
     for user_map in question_rooms(world, room, believed, n_maps):
         dynamics = map_dynamics(world, room, user_map)
         graph = enumerate_world_model(dynamics, max_states=world.manifest.world_model.max_states)
         view = EgocentricView(lambda state, d=dynamics: d.observation(state)["image"])
         maps[map_id(user_map)] = question.realized_map(
-            graph, ModelView(graph, view.features, view.feature_names), concepts, observed)
+            graph, ModelView(graph, view.features, view.feature_names), concepts,
+            observed_state(dynamics))
     return maps
 
 
 def crossed_edges(world: MiniGridWorld, room: MiniGridDynamics, user_map,
-                  crossed: Iterable[tuple[int, int]]) -> set[Edge]:
+                  crossed: Iterable[tuple[int, int]]) -> list[Edge]:
     """What a red cross at a cell denies: picking up or opening the object the user's map has
-    there, as the moves that would do it in that map."""
+    there, as the moves that would do it in that map, in its observed states."""
     cells = {tuple(c) for c in crossed}
     if not cells:
-        return set()
-    graph = enumerate_world_model(map_dynamics(world, room, user_map),
-                                  max_states=world.manifest.world_model.max_states)
-    return {(s, a, t) for s, t, a in graph.edges(keys=True)
-            if a in ACTED_ON and s != t and ahead_of(s) in cells}
+        return []
+    dynamics = map_dynamics(world, room, user_map)
+    graph = enumerate_world_model(dynamics, max_states=world.manifest.world_model.max_states)
+    return question.observed_edges(
+        [(s, a, t) for s, t, a in graph.edges(keys=True)
+         if a in ACTED_ON and s != t and ahead_of(s) in cells], observed_state(dynamics))
 
 
 def study_scenario(scenario: ScenarioResult, world: MiniGridWorld, room: MiniGridDynamics,
@@ -113,8 +136,4 @@ def study_scenario(scenario: ScenarioResult, world: MiniGridWorld, room: MiniGri
         scenario, learned,
         lambda cells: crossed_edges(world, room, user.estimate.room, cells),
         lambda concepts: candidate_maps(world, room, believed, concepts, n_maps),
-        map_id(RoomAsIs()), _observed(room))
-
-
-def _observed(room: MiniGridDynamics):
-    return observed_state(sum(o.type == "door" for o in tracked_objects(room.env)))
+        map_id(RoomAsIs()), observed_state(room))
