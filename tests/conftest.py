@@ -26,12 +26,24 @@ def pytest_collection_modifyitems(items):
 SLOW_MODULE = re.compile(r"^pytestmark = pytest\.mark\.slow\b", re.MULTILINE)
 
 
+def fast_only(config) -> bool:
+    """Whether this session runs the fast tests only (``-m "not slow"``, ``make check``)."""
+    return config.getoption("markexpr", "").replace(" ", "") == "notslow"
+
+
+def pytest_configure(config):
+    # Hypothesis' pytest plugin imports all of hypothesis at the end of every session (1 s, a
+    # tenth of the fast run); only the fuzz tests use it, and they are slow.
+    if fast_only(config):
+        config.pluginmanager.set_blocked("hypothesispytest")
+
+
 def pytest_ignore_collect(collection_path, config):
-    """Under ``-m "not slow"`` (``make check``), a module marked slow as a whole is not even
-    imported (its imports, hypothesis, Ray, playwright, are a good part of the fast run's
-    time); pytest then does not count its tests as deselected."""
+    """Under ``-m "not slow"``, a module marked slow as a whole is not even imported (its
+    imports, hypothesis, Ray, playwright, are a good part of the fast run's time); pytest then
+    does not count its tests as deselected."""
     if (collection_path.suffix == ".py" and collection_path.name.startswith("test_")
-            and config.getoption("markexpr", "").replace(" ", "") == "notslow"
+            and fast_only(config)
             and SLOW_MODULE.search(collection_path.read_text(encoding="utf-8"))):
         return True
     return None

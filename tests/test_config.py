@@ -30,11 +30,13 @@ def aliases_of_a_long_string(length: int, aliases: int) -> str:
 
 
 @pytest.mark.parametrize("text, message", [
-    (alias_chain(37), r"seed: got \['x', \[\[\[\.\.\.\]\]\].*expected an integer"),
-    (aliases_of_a_long_string(150_000, 19_000), r"seed: got \['xxxx+\.\.\. \(list\)"),
+    pytest.param(alias_chain(37), r"seed: got \['x', \[\[\[\.\.\.\]\]\].*expected an integer",
+                 marks=pytest.mark.slow),  # 0.2 s
+    pytest.param(aliases_of_a_long_string(150_000, 19_000), r"seed: got \['xxxx+\.\.\. \(list\)",
+                 marks=pytest.mark.slow),  # 0.3 s
     (alias_bomb(9), r"line \d+: this value expands to more than 20000 values \(through aliases\)"),
-    ("name: t\nseed: " + "[" * 20_000 + "]" * 20_000 + "\n",
-     r"line 2: nested more than 32 levels deep"),
+    pytest.param("name: t\nseed: " + "[" * 20_000 + "]" * 20_000 + "\n",
+                 r"line 2: nested more than 32 levels deep", marks=pytest.mark.slow),  # 0.2 s
     ("name: t\nseed: &a [*a]\n", r"line 2: an alias refers to a value that contains it"),
     ("name: t\nseed: 1\nseed: 2\n", r"line 3: key 'seed' appears twice in one mapping"),
     ("name: t\nenv: {size: 7, size: 9}\n", r"line 2: key 'size' appears twice"),

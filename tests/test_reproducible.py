@@ -64,6 +64,7 @@ def test_the_embedding_is_the_same_whatever_the_hash_seed():
         np.testing.assert_array_equal(there.reshape(here.shape), here)
 
 
+@pytest.mark.slow
 def test_graph2vec_fit_never_seeds_a_vector_by_hashing(monkeypatch):
     # gensim's only uses of its ``hashfxn`` (Python's hash() by default) go through
     # pseudorandom_weak_vector; the embedding must not reach any of them

@@ -1,6 +1,9 @@
 """The set-up installs what every stage needs, karateclub included (with --no-deps)."""
 
+import pytest
 
+
+@pytest.mark.slow
 def test_karateclub_graph2vec_imports():
     from karateclub import Graph2Vec
 

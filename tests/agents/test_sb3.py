@@ -116,6 +116,7 @@ def test_another_observation_space_is_named_from_the_readable_settings(saved, sp
     assert str(caught.value) == f"the policy expects observations {expects} but the env gives {gives}"
 
 
+@pytest.mark.slow
 def test_an_image_policy_sees_the_env_as_sb3_trained_it(tmp_path):
     """SB3 trains on the 7 x 7 x 3 view channels first (VecTransposeImage) and saves that
     space; given the env's own, a flat net's weights would fit and read every cell wrongly."""

@@ -103,6 +103,7 @@ def test_a_concept_carries_its_objects_placed_before_the_step():
         "no change that matters to the policy", ())
 
 
+@pytest.mark.slow
 def test_a_minigrid_env_of_another_kind_gets_its_own_names():
     """MiniGrid's LavaGapS7, seed 0: lava down x=4 with a gap at y=4, the goal at (5, 5)."""
     world = MiniGridDynamics("MiniGrid-LavaGapS7-v0", seed=0)
@@ -133,6 +134,7 @@ def test_the_agents_motion_is_read_off_the_two_views(state, next_state, moved):
     assert motion(before, after) == moved
 
 
+@pytest.mark.slow
 def test_the_motion_read_off_the_views_is_never_wrong_in_a_room():
     """Every move of one room, holding the key or not: the motion is the true one, or "turn"
     where a symmetric view cannot tell a left turn from a right one."""
@@ -153,6 +155,7 @@ def test_the_motion_read_off_the_views_is_never_wrong_in_a_room():
     assert sum(got == true for true, got in read.values()) > 0.95 * len(read)
 
 
+@pytest.mark.slow
 def test_kernel_shap_over_the_cells_of_an_additive_policy_is_each_cells_own_term():
     """A policy additive in two cells of the view (a key ahead, a key held) over real MiniGrid
     views: kernel SHAP with the view's sampled coalitions (cells absent from a coalition

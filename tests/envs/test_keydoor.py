@@ -118,6 +118,7 @@ def test_egocentric_view_shows_the_key_ahead_then_carried(tiny_layout):
     assert obs[3, 5, 0] != key and obs[3, 6, 0] == key
 
 
+@pytest.mark.slow
 def test_renders_headless(tiny_layout):
     env = fixed_env(tiny_layout, render_mode="rgb_array")
     env.reset(seed=0)
@@ -160,6 +161,7 @@ def test_all_layouts_are_valid_and_counted():
     assert all(not layout.problems() for layout in layouts)
 
 
+@pytest.mark.slow
 def test_keys_that_block_the_way_or_fill_the_room_are_impossible():
     # In a 5x5 room the column left of the wall has 3 cells; two keys on (1,1) and (1,2) wall
     # the agent at (1,3) off from the door at (2,1): it can take only one of them.

@@ -112,9 +112,10 @@ def test_every_edge_is_what_minigrid_does(doorkey):
 
 
 @pytest.mark.parametrize("name", [
-    "MiniGrid-DoorKey-5x5-v0", "MiniGrid-DoorKey-8x8-v0", "MiniGrid-Unlock-v0",
-    "MiniGrid-LavaGapS5-v0", "MiniGrid-KeyCorridorS3R1-v0", "MiniGrid-MultiRoom-N2-S4-v0",
-    "MiniGrid-Empty-5x5-v0", "MiniGrid-ObstructedMaze-1Dlh-v0"])
+    *(pytest.param(name, marks=pytest.mark.slow) for name in (  # over 0.1 s each
+        "MiniGrid-DoorKey-5x5-v0", "MiniGrid-DoorKey-8x8-v0", "MiniGrid-Unlock-v0",
+        "MiniGrid-KeyCorridorS3R1-v0", "MiniGrid-ObstructedMaze-1Dlh-v0")),
+    "MiniGrid-LavaGapS5-v0", "MiniGrid-MultiRoom-N2-S4-v0", "MiniGrid-Empty-5x5-v0"])
 def test_restored_state_steps_like_the_real_episode(name):
     rng = np.random.default_rng(0)
     for seed in range(3):
@@ -174,6 +175,7 @@ def test_lava_ends_the_episode_without_reward():
     assert any(d["reward"] == 0 for d in ends) and any(d["reward"] == 1 for d in ends)
 
 
+@pytest.mark.slow
 def test_unlocking_is_unlocks_success():
     graph = enumerate_world_model(MiniGridDynamics("MiniGrid-Unlock-v0", seed=0))
     wins = [(u, v, a) for u, v, a, r in graph.edges(keys=True, data="reward") if r > 0]

@@ -76,6 +76,7 @@ MALFORMED = {
 
 
 @pytest.mark.parametrize("case", sorted(MALFORMED))
+@pytest.mark.slow
 def test_a_malformed_file_gets_one_line_naming_row_column_and_value(tmp_path, case):
     text, message = MALFORMED[case]
     done = xar("analyze", write(tmp_path, text))
@@ -128,6 +129,7 @@ def test_read_answers_rejects_more_malformed_files(tmp_path, text, message):
     assert str(caught.value).startswith(str(tmp_path))  # names the file
 
 
+@pytest.mark.slow
 def test_a_missing_file_a_binary_file_and_an_out_that_is_a_file(tmp_path):
     with pytest.raises(AnswersError, match="no such answers file"):
         read_answers(tmp_path / "nope.csv")
@@ -156,6 +158,7 @@ def test_bytes_that_are_not_utf8_text_name_their_row(tmp_path, data, message):
         read_answers(path)
 
 
+@pytest.mark.slow
 def test_a_bom_and_any_line_ending_read_as_the_plain_file(tmp_path):
     text = EXAMPLE.read_text()
     plain = analyze_answers(read_answers(EXAMPLE))

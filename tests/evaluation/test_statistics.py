@@ -83,6 +83,7 @@ def test_steel_adjusts_for_several_treatments_as_the_joint_normal_says():
         assert single <= result.p_value <= min(1.0, 3 * single)
 
 
+@pytest.mark.slow
 def test_steel_holds_the_family_wise_error_rate_under_the_null_with_unequal_groups():
     # An independent check of the correlation l_i l_j: every group from one distribution, so
     # a family is wrongly rejected when any adjusted p-value is below 0.05, which must happen

@@ -93,6 +93,7 @@ class UniformPolicy:
     ActionConcept((("holding_key", 0.0, 1.0),), "take the key"),
     ActionConcept((("key_ahead", 1.0, 2.0), ("key_right", 0.0, 0.0)), "move away from the key"),
 ])
+@pytest.mark.slow
 def test_exact_importance_lies_in_the_monte_carlo_interval(tiny_layout, concept):
     view, dynamics = KeyDoorView(tiny_layout), KeyDoorDynamics(tiny_layout)
     model = MarkovChainModel.from_world_model(enumerate_world_model(dynamics), dynamics.action_names,
@@ -118,6 +119,7 @@ def test_exact_importance_lies_in_the_monte_carlo_interval(tiny_layout, concept)
         assert exact[1] == 0.0
 
 
+@pytest.mark.slow
 def test_batched_estimates_are_each_the_estimate_alone(tiny_layout):
     """Several estimates in one batch of rollouts give what each gives alone, and the room as
     arrays gives what the env stepped one by one gives."""

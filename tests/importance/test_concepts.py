@@ -7,6 +7,7 @@ from xar_pipeline.views.keydoor import KeyDoorView, name_concept, symbolic_from_
 from xar_pipeline.importance.concepts import action_concept, shap_importance
 
 
+@pytest.mark.slow
 def test_kernel_shap_of_an_additive_policy_is_exact():
     # P(chosen action) = 0.1 + 0.2 x0 - 0.1 x2: Shapley values are w_j (x_j - E[x_j]).
     weights = np.array([0.2, 0.0, -0.1])
@@ -23,6 +24,7 @@ def test_kernel_shap_of_an_additive_policy_is_exact():
     np.testing.assert_allclose(shap_importance(policy, background, x, [1, 1]), -values, atol=1e-8)
 
 
+@pytest.mark.slow
 def test_shap_leaves_numpy_global_rng_alone():
     np.random.seed(5)
     expected = np.random.random()
@@ -133,6 +135,7 @@ class _PhasePolicy:
         return np.stack([p, 1 - p], axis=1)
 
 
+@pytest.mark.slow
 def test_background_of_a_step_is_drawn_from_its_phases():
     from xar_pipeline.importance import step_feature_importance
 
@@ -152,6 +155,7 @@ def test_background_of_a_step_is_drawn_from_its_phases():
     np.testing.assert_allclose(after, 0.0)
 
 
+@pytest.mark.slow
 def test_a_fixed_column_is_the_frame_not_a_player():
     """P(action 0) = 0.1 + 0.1 * heading * position: with the heading fixed to the explained
     row's value, the position's Shapley value is 0.1 * heading * (position - mean position of
@@ -185,6 +189,7 @@ def _cells_showing(images, kind):
     return (images[..., 0] == OBJECT_TO_IDX[kind]).reshape(len(images), -1).astype(float)
 
 
+@pytest.mark.slow
 def test_kernel_shap_of_an_additive_policy_on_7x7_views_is_its_terms_minus_the_background():
     """P(action 0) = 0.2 + sum_c w_c [cell c shows a key]: additive in the cells, so each
     cell's Shapley value is w_c ([x_c is a key] - share of background rows with a key there).
@@ -222,6 +227,7 @@ class _KeyAheadPolicy:
         return np.stack([rest, rest, rest, pickup, rest], axis=1)
 
 
+@pytest.mark.slow
 def test_eq_b2_on_the_egocentric_view_finds_the_key_cell_and_names_it():
     """SHAP on the 49 cells of real views of the key/door room: for a policy that picks up
     when a key lies ahead, the concept of taking the key is that cell (the key leaving it),

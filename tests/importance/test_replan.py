@@ -237,6 +237,7 @@ class GreedyOptimalPolicy:
 
 
 @pytest.mark.parametrize("measure", ["policy", "replan"])
+@pytest.mark.slow
 def test_explain_plan_marks_scenes_by_the_chosen_measure(tiny_layout, measure):
     view, dynamics = KeyDoorView(tiny_layout), KeyDoorDynamics(tiny_layout)
     graph = enumerate_world_model(dynamics)

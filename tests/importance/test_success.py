@@ -158,6 +158,7 @@ def test_every_path_fails_gives_zero_and_one_step_to_the_goal_gives_one():
     assert introspection[beside_goal, RIGHT] == pytest.approx(1.0, abs=0.02)
 
 
+@pytest.mark.slow
 def test_memory_and_learning_agree_after_enough_episodes_on_the_deterministic_task():
     world = GridWorld()
     agent = train(world, 300, algorithm="sarsa", alpha=0.1, temperature=0.5)

@@ -185,6 +185,7 @@ with run_folder(out, SimpleNamespace(name="t", env=SimpleNamespace(id="keydoor")
 """
 
 
+@pytest.mark.slow
 def test_temp_files_of_a_killed_write_are_removed_when_the_next_run_starts(tmp_path):
     out = tmp_path / "out"
     killed = subprocess.run([sys.executable, "-c", KILLED_WRITE, out], capture_output=True)

@@ -23,6 +23,7 @@ def test_missing_file_and_bad_yaml(tmp_path):
         load_manifest(bad)
 
 
+@pytest.mark.slow
 def test_validate_loads_no_heavy_library():
     """`xar validate` stays fast: no torch, SB3, scipy, sklearn, shap or matplotlib."""
     code = ("import sys; from xar_pipeline.run import load_manifest; "

@@ -171,6 +171,7 @@ def sweep(tmp_path):
     return out, jobs, aggregate(out, jobs, failures)
 
 
+@pytest.mark.slow
 def test_sweep_json_known_answers(sweep):
     out, jobs, summary = sweep
     assert json.loads((out / "sweep.json").read_text()) == summary
@@ -202,6 +203,7 @@ def test_sweep_json_known_answers(sweep):
     assert b["metrics"]["user model"]["cav"]["mean"] == 1.0
 
 
+@pytest.mark.slow
 def test_intervals_are_cut_to_what_the_figure_can_be(sweep):
     _, _, summary = sweep
     metrics = summary["settings"]["training.ent_coef=0.01"]["metrics"]
@@ -232,6 +234,7 @@ def test_intervals_are_cut_to_what_the_figure_can_be(sweep):
     assert (found["low"], found["high"]) == (pytest.approx(raw[1]), pytest.approx(raw[2]))
 
 
+@pytest.mark.slow
 def test_sweep_html(sweep):
     out, jobs, summary = sweep
     page = (out / "sweep.html").read_text()
@@ -249,6 +252,7 @@ def test_sweep_html(sweep):
     assert not [p for p in out.rglob(".*") if re.search(r"\.[0-9a-f]{12}", p.name)]
 
 
+@pytest.mark.slow
 def test_a_setting_with_no_finished_run(tmp_path):
     """A setting whose every run failed: its row says so, and the plots of the others are
     drawn without it."""

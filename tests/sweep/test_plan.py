@@ -106,6 +106,7 @@ def test_parse_setting_refuses(text, message):
 
 # --- plan_sweep ------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_plan_of_the_paper_manifest(tmp_path):
     settings = [parse_setting("training.ent_coef=0.01,0.03"),
                 parse_setting("training.net_arch=[64,64],[128,128],[32]")]
@@ -138,6 +139,7 @@ def test_plan_of_the_paper_manifest(tmp_path):
     assert base["training"]["ent_coef"] == 0.03 and base["seed"] == 0  # paper.yaml's own
 
 
+@pytest.mark.slow
 def test_plan_of_seeds_alone(tmp_path):
     jobs = plan_sweep(PAPER, [3, 1], [], tmp_path / "out")
     assert [job.name for job in jobs] == ["seed-3", "seed-1"]

@@ -33,6 +33,7 @@ def single_candidate_query(candidates):
 
 
 @pytest.mark.parametrize("family", ["door", "key"])
+@pytest.mark.slow
 def test_a_query_only_one_candidate_satisfies_is_estimated_correctly(family):
     candidates = candidate_layouts(ROOM, family)
     query, true_index = single_candidate_query(candidates)
@@ -41,11 +42,13 @@ def test_a_query_only_one_candidate_satisfies_is_estimated_correctly(family):
     assert estimate.and_search == true_index
 
 
+@pytest.mark.slow
 def test_without_queries_the_estimate_is_the_agents_own_room():
     estimate = estimate_from_queries(ROOM, own_model(), "door", [], CONFIG, seed=0)
     assert estimate.estimated == 0 and estimate.and_search is None
 
 
+@pytest.mark.slow
 def test_same_seed_same_embedding_and_estimate():
     from xar_pipeline.user_model import candidate_graphs
     from xar_pipeline.user_model.embed import WorldModelEmbedder

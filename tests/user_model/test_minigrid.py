@@ -54,6 +54,7 @@ def test_the_room_is_the_one_drawn_in_the_docstring(room):
     assert [grid.get(*c) for c in FREE] == [None, None, None]
 
 
+@pytest.mark.slow
 def test_candidates_hand_counted(room):
     candidates = candidate_rooms(NAME, {}, SEED)
     # the room; the door at the 2 other cells of its wall; the key and the goal each on the
@@ -79,6 +80,7 @@ def test_moved_object_round_trips_and_reads():
         MovedObject.from_dict({"name": "yellow_key", "cell": [1]})
 
 
+@pytest.mark.slow
 def test_a_candidates_dynamics_has_the_object_moved():
     # built at all: MiniGridDynamics's determinism checks passed on the moved grid
     key = candidate_dynamics(NAME, {}, SEED, None, MovedObject("yellow_key", (1, 1)))
@@ -125,6 +127,7 @@ def test_bad_queries_name_what_is_allowed(room, text, named):
     assert named in message and "\n" not in message and len(message) < 300
 
 
+@pytest.mark.slow
 def test_a_query_optimal_only_with_the_key_elsewhere(room, built):
     # facing north from the start: the key blocks the way in the room; in the room with the
     # key at (1,1) forward leads to it; behind the locked door (3,1), (3,2) it is out of reach
@@ -141,6 +144,7 @@ def test_a_query_optimal_only_with_the_key_elsewhere(room, built):
                      MovedObject("goal", (3, 2))}
 
 
+@pytest.mark.slow
 def test_the_posterior_finds_the_one_consistent_candidate(room, built):
     query = parse_minigrid_query("why not pickup at (1,2) facing north?", room)
     assert minigrid_query_labels(built, query).sum() == 1
@@ -152,6 +156,7 @@ def test_the_posterior_finds_the_one_consistent_candidate(room, built):
     assert chosen.estimated == chosen.posterior and chosen.and_search == chosen.posterior
 
 
+@pytest.mark.slow
 def test_without_queries_the_estimate_is_the_room_itself(room):
     start = time.perf_counter()
     estimate = estimate_minigrid_user_model(room, NAME, {}, [], CONFIG, seed=0)
@@ -160,6 +165,7 @@ def test_without_queries_the_estimate_is_the_room_itself(room):
     assert time.perf_counter() - start < 30  # builds its own candidates: about 1 s
 
 
+@pytest.mark.slow
 def test_learned_needs_the_agents_model(room, built):
     with pytest.raises(ValueError, match="own_world_model"):
         estimate_minigrid_user_model(room, NAME, {}, [], UserModelConfig(own_model="learned"),

@@ -141,6 +141,7 @@ def test_discriminating_queries_of_a_room_by_hand():
 CONFIG = UserModelConfig(dimensions=16, epochs=50)
 
 
+@pytest.mark.slow
 def test_on_the_key_rooms_the_consistent_candidate_with_fewest_queries_wins():
     candidates = candidate_layouts(ROOM, "key")
     sizes = [len(discriminating_queries(c, ROOM)) for c in candidates]
@@ -155,6 +156,7 @@ def test_on_the_key_rooms_the_consistent_candidate_with_fewest_queries_wins():
 
 
 @pytest.mark.parametrize("method", ["cav", "posterior"])
+@pytest.mark.slow
 def test_the_estimate_keeps_every_method_and_uses_the_configured_one(method):
     from tests.user_model.test_estimate import single_candidate_query
 

@@ -401,6 +401,7 @@ def test_only_the_images_are_served(client, study):
     assert client.get(f"{base}/images/a/").status_code == 404
 
 
+@pytest.mark.slow
 def test_dot_dot_is_refused_by_a_real_server(study):
     """A browser or curl may send ``..`` as is (TestClient's httpx would normalise it)."""
     app = create_app([study])

@@ -100,6 +100,7 @@ def test_hostile_or_malformed_graphml_gets_one_clear_error(tmp_path, text, messa
     assert len(str(caught.value)) < 400 and "\n" not in str(caught.value)
 
 
+@pytest.mark.slow
 def test_expat_itself_stops_entity_expansion():
     """Python 3.11's expat (2.4 and later) refuses the billion laughs on its own; xar refuses
     any DTD before it gets there, so that an older expat would not expand it either."""
@@ -107,6 +108,7 @@ def test_expat_itself_stops_entity_expansion():
         ElementTree.fromstring(LAUGHS)
 
 
+@pytest.mark.slow
 def test_a_folder_a_huge_file_and_compare_on_a_bad_file(tmp_path, monkeypatch):
     with pytest.raises(RunFolderError, match="a folder; allowed: a world model GraphML file"):
         load_world_model(tmp_path)

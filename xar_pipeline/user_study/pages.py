@@ -88,8 +88,8 @@ def participant_page(study: Study, code: str, step: Step, base: str) -> str:
   <div><p>This is the room as you know it. The robot is the red triangle; it points the way
   the robot faces. Its next action: <strong>{escape(robot["next_action"])}</strong>.</p>
   <p>You asked the robot:</p>{queries}
-  <p class="note">A cell (x,y) is x along the top edge of the picture and y down its left
-  edge, as numbered there.</p></div>
+  <p class="note">A cell (x,y) is column x from the left of the picture and row y from its
+  top, both counted from 0 at the outer wall.</p></div>
 </div>
 <h2>The robot's explanation</h2>
 {shown}

@@ -18,6 +18,7 @@ from tests.tiny_manifest import TINY
 import xar_pipeline.envs  # noqa: F401  (registers xar/KeyDoor-v0)
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.run import parse_manifest
+from xar_pipeline.run.registry import world_of
 from xar_pipeline.run.training import (
     POLICY_FILE,
     TRAINING_MARKER,
@@ -92,7 +93,8 @@ def test_the_training_log_says_where_the_policy_came_from(elsewhere, tmp_path):
     instead of training checks; a marker of an earlier training in the folder goes."""
     manifest = parse_manifest({**EXPLAIN, "policy": {"path": str(elsewhere["ppo"])}})
     (tmp_path / TRAINING_MARKER).write_text("{}")
-    agent, experience, log = external_agent(manifest, tmp_path, lambda _: None)
+    agent, experience, log = external_agent(world_of(manifest), manifest, tmp_path,
+                                            lambda _: None)
     assert experience == {} and agent.n_actions == 5
     assert not (tmp_path / TRAINING_MARKER).exists()
     record = policy_record(log)

@@ -101,6 +101,7 @@ def test_what_a_run_would_need_is_checked_by_validate(data, message):
         parse_manifest(data)
 
 
+@pytest.mark.slow
 def test_the_weight_estimate_is_what_sb3_builds():
     from xar_pipeline.agents.ppo import PPOAgent
     from xar_pipeline.envs.keydoor import KeyDoorLayout, keydoor_spaces

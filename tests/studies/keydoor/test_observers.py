@@ -2,6 +2,8 @@
 
 import dataclasses
 
+import pytest
+
 from xar_pipeline.envs.keydoor import KeyDoorDynamics, KeyDoorLayout
 
 from xar_pipeline.views.keydoor import KeyDoorView
@@ -36,6 +38,7 @@ TOWARD_KEY = ActionConcept((("key_ahead", 0.0, 1.0), ("key_right", 1.0, 0.0)),
                            "turn toward the key")
 
 
+@pytest.mark.slow
 def test_the_robots_room_first_then_the_users_then_the_family():
     maps = candidate_maps(ROOM, "two_keys", [USER])
     names = list(maps)
@@ -57,6 +60,7 @@ def test_which_key_is_held_is_not_something_a_picture_shows():
     assert observed_state((2, 4, 1, 2, 0)) == (2, 4, 1, 1, 0)
 
 
+@pytest.mark.slow
 def test_a_move_means_what_the_room_makes_of_it():
     # Turning right at (2, 4) is possible everywhere; it turns toward the key only where the
     # key lies south of (2, 4).

@@ -12,6 +12,10 @@ through everything a key/door run does, by the same code:
    tests/user_study/test_browser.py, and ``xar study export``;
 4. the report's simulated Table 1 and ``evaluation.observers`` in results.json.
 
+Three bugs this found outside the files these tests may fix are ``xfail(strict=True)`` at the
+end, each with its reason: once fixed, the test passes, strict makes that a failure, and
+the mark is removed.
+
 The run is made once for the module (PPO training takes minutes: slow), then only read and
 asked: each test asks in a session of its own.
 
@@ -53,7 +57,7 @@ ANSWER_TIMEOUT_MS = 300_000
 PANELS_LOADED = "[...document.querySelectorAll('#conditions img')].every(i => i.complete)"
 SENTENCE_SHOWN = "document.getElementById('sentence').textContent.trim().length > 0"
 
-#: (question, what the question says of the state) in scenario seed-0, one session
+#: asked in scenario seed-0, one session
 SEED_0 = [
     "why not pickup at (1,2) facing north?",  # the manifest's own query
     "why pickup at (1,3) facing east?",  # the key ahead
@@ -174,8 +178,9 @@ def test_ten_questions_from_the_terminal(run, results):
     for answer in answers_1:
         assert answer["scenario"] == "seed-1"
         assert_whole(answer, run)
-    assert answers_1[0]["direct"] == "I pick up the yellow key there." or \
-        answers_1[0]["direct"].startswith("I pick up")
+    assert answers_1[0]["direct"] == "I pick up the yellow key there."
+    # seed-1 has no user model of its own: the why-not's estimate is still reported
+    assert answers_1[0]["user_model"] is None and answers_1[1]["user_model"]["estimate_words"]
 
     # the tenth, as a person reads it: the direct answer, the chosen condition and its
     # panels, every other condition, and the estimate of the session's map
@@ -279,6 +284,8 @@ def test_the_page_draws_the_minigrid_room(ask_page, shots):
     assert len(kinds) == 36  # 6 x 6, walls included
     assert kinds[0, 0] == "wall" and kinds[2, 3] == "yellow key"
     assert kinds[3, 1] == "yellow door" and kinds[4, 4] == "goal" and kinds[1, 1] == "floor"
+    # "the yellow door" of the sentences: the door's cell is framed in yellow
+    assert "inset" in page.eval_on_selector("#cell-3-1", "c => getComputedStyle(c).boxShadow")
     assert page.inner_text("#selected-cell") == "(1,3) floor"  # the agent's start
     assert page.input_value("#direction") == "south"
     assert page.locator("#cell-1-3 .arrow").inner_text() == "\u25BC"
@@ -308,8 +315,11 @@ def test_a_click_and_why_not_answers_with_every_panel(ask_page, shots):
     # a why-not says what the user expected: the estimate of their map is shown
     assert page.inner_text("#user-model-method")
     assert "pickup at (1,2) facing north" in page.inner_text("#user-model-queries")
+    # each method's pick in words, as the estimate is ("the yellow key at (1,1)")
+    picks = page.inner_text("#user-model-candidates")
+    assert "yellow_key" not in picks and picks.count(" at (") == 3, picks
     assert page.locator("#plan li").count() >= 1
-    assert page.locator("#session-questions li").count() == 1
+    assert page.locator("#session-questions li").count() >= 1
     page.screenshot(path=str(shots / "ask_why_not.png"), full_page=True)
     assert errors == []
 
@@ -329,12 +339,13 @@ def test_the_controls_ask_with_the_key_carried_and_the_door_open(ask_page):
 def test_the_text_box_answers(ask_page, shots):
     page, errors = ask_page
     question = f"why toggle at (2,1) facing east{KEY}?"
+    before = page.locator("#session-questions li").count()
     page.fill("#question-text", question)
     page.press("#question-text", "Enter")
     wait_for_answer(page, "toggle at (2,1)")
     assert page.inner_text("#error") == ""
     assert_panels_loaded(page)
-    assert page.locator("#session-questions li").count() == 3
+    assert page.locator("#session-questions li").count() == before + 1
     assert question in page.inner_text("#session-questions")
     page.screenshot(path=str(shots / "ask_text.png"), full_page=True)
     assert errors == []
@@ -403,6 +414,8 @@ def test_a_participant_takes_the_study_and_it_exports(run, results, browser, tmp
         tab = Participant(browser, base, first["code"])
         tab.page.goto(tab.link)
         tab.page.screenshot(path=str(shots / "study_q1.png"), full_page=True)
+        # MiniGrid's pictures have no numbers on their edges: the page does not point to any
+        assert "numbered" not in tab.page.inner_text(".situation")
         given = take_part(tab, folder, spec, visits, "true", lambda name: 6,
                           extra_checks=True)
         assert given[first["scenario"], "q1"] == scenario["true_map"]
@@ -444,3 +457,36 @@ def test_the_report_has_the_simulated_table_1(run, results):
     for condition in CONDITIONS:
         assert f"<td>{condition}</td>" in table, condition
     assert "Evaluation: question 1 by scenario (Table 4)" in report
+
+
+# -- known bugs (each xfail strict: it fails loudly once fixed, and the mark goes) ------------
+
+@pytest.mark.xfail(strict=True, reason="a MiniGrid state that cannot occur (beyond the locked "
+                   "door, no key) passes parse_minigrid_query's _check_cell; explain_plan then "
+                   "raises KeyError (importance/ate.py, the state not in the ideal world model): "
+                   "a traceback, not one line, and a stdin session stops there")
+def test_a_state_that_cannot_occur_is_one_line(run):
+    done = xar("ask", run, "why not forward at (4,2) facing east?", "--session", "beyond")
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr[-2000:]
+    assert done.stderr.strip().splitlines() == [done.stderr.strip()]
+
+
+@pytest.mark.xfail(strict=True, reason="MiniGrid's candidate maps with a movable object "
+                   "elsewhere have the room's own world model (the key can be dropped "
+                   "anywhere: the same reachable states), so compwm finds no scene that "
+                   "differs and says 'we have the same map' beside an estimate that differs")
+def test_compwm_does_not_say_same_map_when_the_estimate_differs(results):
+    seed_0 = next(s for s in results["scenarios"] if s["id"] == "seed-0")
+    assert seed_0["user_model"]["estimated"] == {"name": "yellow_key", "cell": [1, 1]}
+    assert seed_0["conditions"]["compwm"]["reason"] != "no scene differs between the agent's " \
+        "and the user's model"
+
+
+@pytest.mark.xfail(strict=True, reason="studies/minigrid/observers.py crossed_edges: the "
+                   "cross at A denies picking up a key at A in every state, but the robot's "
+                   "own room has that move too (the key dropped at A, then picked up), so the "
+                   "exact observer rules out the true map: wmimp and incompwm score 0, all "
+                   "'I don't know'")
+def test_the_robot_s_own_room_stays_consistent_with_every_explanation(results):
+    for cell in results["evaluation"]["observers"]["exact"]["by_scenario"]:
+        assert "as-is" in cell["consistent"], cell

@@ -73,7 +73,9 @@ def test_an_agent_trained_elsewhere_is_explained_without_training(explained, els
 @pytest.mark.slow
 def test_world_models_are_graphml_of_minigrid_states(explained):
     results = json.loads((explained / "results.json").read_text())
-    entry = results["world_models"]["s1"]
+    # keyed by the room's layout id (the run-folder contract), env seed 3 here
+    assert results["scenarios"][0]["layout_id"] == "seed-3"
+    entry = results["world_models"]["seed-3"]
     ideal = nx.read_graphml(explained / entry["ideal"]["path"])
     # Empty-Random-5x5: 3 x 3 cells, the goal at (3, 3) in a corner: 8 cells x 4 directions,
     # and the goal reached from the west (facing east) or the north (facing south)
