@@ -18,7 +18,7 @@ from machine_unit import steps_per_second  # registers MiniGrid-DoorKey-8x8-v0
 import xar_pipeline.envs  # noqa: F401  (registers xar/KeyDoor-v0)
 from xar_pipeline.agents import RecordedVecEnv
 from xar_pipeline.envs.keydoor import KeyDoorEnv, all_layouts
-from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
+from xar_pipeline.envs.keydoor_vec import KeyDoorVecEnv
 
 
 def vec_steps_per_second(vec, n_steps: int) -> float:

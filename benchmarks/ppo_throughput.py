@@ -20,7 +20,7 @@ import torch
 from machine_unit import unit_seconds
 
 from xar_pipeline.agents import PPOAgent, RecordedVecEnv
-from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
+from xar_pipeline.envs.keydoor_vec import KeyDoorVecEnv
 from xar_pipeline.run import load_manifest
 from xar_pipeline.run.registry import world_of
 

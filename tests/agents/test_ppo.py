@@ -8,7 +8,8 @@ from xar_pipeline.envs.keydoor import (
     keydoor_spaces,
     symbolic_observation,
 )
-from xar_pipeline.envs.keydoor_batch import KeyDoorBatch, KeyDoorVecEnv
+from xar_pipeline.envs.keydoor_batch import KeyDoorBatch
+from xar_pipeline.envs.keydoor_vec import KeyDoorVecEnv
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.types import Policy
 

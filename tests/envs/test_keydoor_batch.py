@@ -6,7 +6,8 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from xar_pipeline.envs.keydoor import KeyDoorEnv, KeyDoorLayout, all_layouts, transition
-from xar_pipeline.envs.keydoor_batch import KeyDoorBatch, KeyDoorVecEnv
+from xar_pipeline.envs.keydoor_batch import KeyDoorBatch
+from xar_pipeline.envs.keydoor_vec import KeyDoorVecEnv
 from xar_pipeline.world_model import ExperienceRecorder, merge_experience
 
 

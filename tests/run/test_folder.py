@@ -94,7 +94,7 @@ def test_a_changed_manifest_leaves_no_file_of_the_old_one(run_copy, tmp_path):
 def test_a_policy_copied_from_another_run_is_refused_by_name(run_copy, tmp_path):
     from xar_pipeline.agents import PPOAgent
     from xar_pipeline.envs.keydoor import all_layouts
-    from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
+    from xar_pipeline.envs.keydoor_vec import KeyDoorVecEnv
 
     manifest = load_manifest(write_tiny(tmp_path / "seed4.yaml", seed=4))
     env = KeyDoorVecEnv(all_layouts(5), manifest.training.n_envs)

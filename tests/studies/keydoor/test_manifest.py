@@ -105,7 +105,7 @@ def test_what_a_run_would_need_is_checked_by_validate(data, message):
 def test_the_weight_estimate_is_what_sb3_builds():
     from xar_pipeline.agents.ppo import PPOAgent
     from xar_pipeline.envs.keydoor import KeyDoorLayout, keydoor_spaces
-    from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
+    from xar_pipeline.envs.keydoor_vec import KeyDoorVecEnv
 
     m = parse_manifest(manifest(training={"net_arch": [16, 8], "n_steps": 128, "batch_size": 64}))
     room = KeyDoorLayout(7, ((1, 4),), (3, 2))

@@ -103,7 +103,7 @@ class KeyDoorWorld:
 
     def make_vec_env(self, layouts: Sequence[KeyDoorLayout], n_envs: int):
         """PPO's training env: ``n_envs`` copies stepped as arrays, recording experience."""
-        from xar_pipeline.envs.keydoor_batch import KeyDoorVecEnv
+        from xar_pipeline.envs.keydoor_vec import KeyDoorVecEnv
 
         return KeyDoorVecEnv(list(layouts), n_envs, self.manifest.env.observation,
                              self.manifest.env.max_steps)
