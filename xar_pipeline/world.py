@@ -25,7 +25,7 @@ The protocol groups what a world gives into the stages that use it:
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Protocol, Sequence, runtime_checkable
 
 from xar_pipeline.types import State, WorldModel
 
@@ -88,8 +88,14 @@ class UserMaps(Protocol):
         ...
 
 
+@runtime_checkable
 class World(Protocol):
-    """Everything the scenario pipeline asks of one world under one manifest."""
+    """Everything the scenario pipeline asks of one world under one manifest.
+
+    A *layout* is a scenario's room with the agent's start; a *room* (``room(layout)``) is
+    what world models are of, and has a ``layout_id`` (the key of its world models in the run
+    folder) and ``start_states()``.
+    """
 
     #: the manifest's ``env.id``
     study: str
@@ -99,6 +105,19 @@ class World(Protocol):
     # -- rooms --------------------------------------------------------------------------------
     def scenario_layout(self, scenario: Any) -> Layout:
         """The scenario's room with the agent at its query state."""
+        ...
+
+    def room(self, layout: Layout) -> Room:
+        """What the layout's world models are of (the key/door room without the agent's
+        start; a MiniGrid layout with its pose, restored in MiniGrid)."""
+        ...
+
+    def layout_of(self, room: Room) -> Layout:
+        """The layout the env resets to for ``room`` (``make_env([layout_of(room)])``)."""
+        ...
+
+    def start_state(self, layout: Layout) -> State:
+        """The layout's query state, where its plan starts."""
         ...
 
     def split(self, seed: int) -> tuple[list, list]:
@@ -123,34 +142,34 @@ class World(Protocol):
         ...
 
     # -- dynamics, for the world models --------------------------------------------------------
-    def dynamics(self, layout: Layout) -> Any:
+    def dynamics(self, room: Room) -> Any:
         """The layout's deterministic dynamics, for breadth-first enumeration and Monte Carlo
         checks (:class:`~xar_pipeline.world_model.enumerate.Dynamics`)."""
         ...
 
-    def ideal_world_model(self, layout: Layout) -> WorldModel:
+    def ideal_world_model(self, room: Room) -> WorldModel:
         """Every state reachable from the layout's start, with labelled states."""
         ...
 
-    def state_label(self, layout: Layout) -> Callable[[State], str]:
-        """How the saved graphs name a state of ``layout``."""
+    def state_label(self, room: Room) -> Callable[[State], str]:
+        """How the saved graphs name a state of ``room``."""
         ...
 
     # -- the view SHAP explains, and the reward importance weighs ------------------------------
-    def view(self, layout: Layout) -> SubjectiveView:
+    def view(self, room: Room) -> SubjectiveView:
         """The layout's states as the policy sees them, and how its concepts are named."""
         ...
 
-    def rewards(self, layout: Layout) -> RewardModel:
+    def rewards(self, room: Room) -> RewardModel:
         """The reward of world-model edges the importance stage scores plans by."""
         ...
 
     # -- the user's map ------------------------------------------------------------------------
-    def parse_query(self, text: str, layout: Layout) -> Query:
+    def parse_query(self, text: str, room: Room) -> Query:
         """A query in this world's grammar ("why not left at (1,3) facing east?")."""
         ...
 
-    def user_maps(self, scenario: Any, layout: Layout, learned: WorldModel, seed: int
+    def user_maps(self, scenario: Any, room: Room, learned: WorldModel, seed: int
                   ) -> UserMaps:
         """The candidate maps of the scenario's user (its family), ready to estimate."""
         ...
@@ -165,6 +184,14 @@ class World(Protocol):
 
     def read_layout(self, data: dict[str, Any]) -> Layout:
         """The layout :meth:`Layout.to_dict` wrote (results.json)."""
+        ...
+
+    def map_id(self, user_map: UserMap) -> str:
+        """A file-name-safe name of a map (a study's map images, the observers' answers)."""
+        ...
+
+    def map_room(self, layout: Layout, user_map: UserMap | None) -> Any:
+        """The layout's room as ``user_map`` has it, the agent at its start."""
         ...
 
     # -- panels and words ---------------------------------------------------------------------
@@ -182,13 +209,24 @@ class World(Protocol):
         """One scene as a sentence says it: "get the key at location B"."""
         ...
 
-    def action_words(self, layout: Layout, state: State, action: str) -> str:
+    def action_words(self, room: Any, state: State, action: str) -> str:
         """``action`` in ``state`` as a sentence says it ("pick up the key", "turn left")."""
         ...
 
-    def state_words(self, layout: Layout, state: State) -> str:
+    def futile(self, room: Any, state: State, action: str) -> str | None:
+        """Why ``action`` would change nothing in ``state`` ("there is no door ahead"), or
+        None where it would change something."""
+        ...
+
+    def state_words(self, room: Room, state: State) -> str:
         """The state in the query grammar's words: ``parse_query(f"{action} {words}")``
         reads it back ("at (1,3) facing east with the key")."""
+        ...
+
+    def form_words(self, room: Room, x: int, y: int, direction: str, holding: bool,
+                   door_open: bool) -> str:
+        """The ask page's controls (a cell, a heading, holding, a door open) in the query
+        grammar's words."""
         ...
 
     def page_room(self, layout: Layout) -> dict[str, Any]:
