@@ -237,4 +237,4 @@ def test_a_tabular_run_is_asked_by_text(grid_run):
     assert "no room to draw" in assert_refused(client.get("/api/room"), 400)
     answer = client.post("/api/ask", json={"question": "why not left at (0,0)?"}).json()
     assert answer["sentence"] and answer["state"] == "(0,0)" and "conditions" not in answer
-    assert "not one the robot acts in" in assert_refused(client.post("/api/ask", json=fields()))
+    assert "ask it by text" in assert_refused(client.post("/api/ask", json=fields()))

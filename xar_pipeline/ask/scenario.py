@@ -175,6 +175,10 @@ class ScenarioAsker:
         session = _session_name(session or DEFAULT_SESSION)
         room = self._room(spec)
         question = parse_question(text, room, self.world)
+        if question.state not in self._ideal_model(room):
+            raise AskError(f"question {text!r}: the robot can never be "
+                           f"{self.world.state_words(room, question.state)} in this room (it "
+                           "cannot get there from its start); ask about a state it can reach")
         with _one_at_a_time(self.run / ASK_FOLDER / session):  # across processes too
             earlier, read = self._session(session)
             number = len(earlier) + 1

@@ -12,9 +12,9 @@ through everything a key/door run does, by the same code:
    tests/user_study/test_browser.py, and ``xar study export``;
 4. the report's simulated Table 1 and ``evaluation.observers`` in results.json.
 
-Three bugs this found outside the files these tests may fix are ``xfail(strict=True)`` at the
-end, each with its reason: once fixed, the test passes, strict makes that a failure, and
-the mark is removed.
+A bug this found that issue "Honest about any agent" takes on is ``xfail(strict=True)`` at
+the end, with its reason: once fixed, the test passes, strict makes that a failure, and the
+mark is removed.
 
 The run is made once for the module (PPO training takes minutes: slow), then only read and
 asked: each test asks in a session of its own.
@@ -459,13 +459,23 @@ def test_the_report_has_the_simulated_table_1(run, results):
     assert "Evaluation: question 1 by scenario (Table 4)" in report
 
 
-# -- known bugs (each xfail strict: it fails loudly once fixed, and the mark goes) ------------
+def test_the_robot_s_own_room_stays_consistent_with_every_explanation(results):
+    """Every explanation is true of the robot's own room, so the exact observer never rules
+    it out (the crossed panel of wmimp once did: with drop, the room too could take a key at
+    the crossed cell, until the observers compared each map against its own start); with every
+    scene shown, only the room is left."""
+    for cell in results["evaluation"]["observers"]["exact"]["by_scenario"]:
+        left = cell["consistent"]
+        assert "as-is" in left and cell["dont_know"] == 0.0, cell
+        assert cell["expected_accuracy"] == pytest.approx(1 / len(left)), cell
+        if cell["condition"] == "all":
+            assert left == ["as-is"] and cell["accuracy"] == 1.0, cell
 
-@pytest.mark.xfail(strict=True, reason="a MiniGrid state that cannot occur (beyond the locked "
-                   "door, no key) passes parse_minigrid_query's _check_cell; explain_plan then "
-                   "raises KeyError (importance/ate.py, the state not in the ideal world model): "
-                   "a traceback, not one line, and a stdin session stops there")
+
+# -- a known bug (xfail strict: it fails loudly once fixed, and the mark goes) ----------------
+
 def test_a_state_that_cannot_occur_is_one_line(run):
+    """Beyond the locked door without the key: the grammar reads it, the room never has it."""
     done = xar("ask", run, "why not forward at (4,2) facing east?", "--session", "beyond")
     assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr[-2000:]
     assert done.stderr.strip().splitlines() == [done.stderr.strip()]
@@ -480,13 +490,3 @@ def test_compwm_does_not_say_same_map_when_the_estimate_differs(results):
     assert seed_0["user_model"]["estimated"] == {"name": "yellow_key", "cell": [1, 1]}
     assert seed_0["conditions"]["compwm"]["reason"] != "no scene differs between the agent's " \
         "and the user's model"
-
-
-@pytest.mark.xfail(strict=True, reason="studies/minigrid/observers.py crossed_edges: the "
-                   "cross at A denies picking up a key at A in every state, but the robot's "
-                   "own room has that move too (the key dropped at A, then picked up), so the "
-                   "exact observer rules out the true map: wmimp and incompwm score 0, all "
-                   "'I don't know'")
-def test_the_robot_s_own_room_stays_consistent_with_every_explanation(results):
-    for cell in results["evaluation"]["observers"]["exact"]["by_scenario"]:
-        assert "as-is" in cell["consistent"], cell
