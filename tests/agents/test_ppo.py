@@ -13,6 +13,9 @@ from xar_pipeline.envs.keydoor_vec import KeyDoorVecEnv
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.types import Policy
 
+#: every test here loads torch and SB3 (1.5 s): the fast part (make check) leaves them out
+pytestmark = pytest.mark.slow
+
 TINY = PPOConfig(n_envs=2, n_steps=128, batch_size=64, n_epochs=2)
 
 

@@ -25,6 +25,9 @@ from xar_pipeline.agents.sb3 import (
 from xar_pipeline.envs.keydoor import KeyDoorEnv, keydoor_spaces
 from xar_pipeline.types import Policy
 
+#: every test here loads torch and SB3 (1.5 s): the fast part (make check) leaves them out
+pytestmark = pytest.mark.slow
+
 SPACES = keydoor_spaces(5, "symbolic")
 #: each algorithm as someone elsewhere might train it, a few hundred steps; A2C with another
 #: net and activation, so that its pickled policy_kwargs must be rebuilt to act the same

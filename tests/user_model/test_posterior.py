@@ -181,6 +181,7 @@ def test_the_default_method_is_posterior_and_an_unknown_one_is_a_manifest_error(
                             "user_model": {"method": unknown}})
 
 
+@pytest.mark.slow  # Graph2Vec over the candidates: 0.6 s
 def test_the_runner_writes_every_method_beside_the_contracts_keys():
     manifest = parse_manifest({
         "name": "t", "user_model": {"dimensions": 16, "epochs": 50, "method": "cav"},
