@@ -40,7 +40,12 @@ from xar_pipeline.errors import XarError, shown
 from xar_pipeline.importance import explain_plan
 from xar_pipeline.present.conditions import CONDITIONS
 from xar_pipeline.run.seeds import Seeds, derive
-from xar_pipeline.scenario.pipeline import RoomWorldModels, explain_conditions, plan_or_warn
+from xar_pipeline.scenario.pipeline import (
+    RoomWorldModels,
+    UserEstimate,
+    explain_conditions,
+    plan_or_warn,
+)
 from xar_pipeline.settings import process_settings
 from xar_pipeline.world_model import load_world_model
 
@@ -247,8 +252,6 @@ class ScenarioAsker:
         """The estimate of the user's map from the session's queries in this scenario, by the
         run's method, and its record; None while they have said nothing of what they
         expected."""
-        from xar_pipeline.scenario.pipeline import UserMap
-
         if not asked:
             return None
         if spec.id not in self._maps:
@@ -267,7 +270,7 @@ class ScenarioAsker:
                           (("cav", estimate.cav), ("posterior", estimate.posterior),
                            ("and_search", estimate.and_search)) if i is not None},
             "n_candidates": len(maps.candidates)}
-        return UserMap(None, maps, estimate.estimated), record
+        return UserEstimate(None, maps, estimate.estimated), record
 
     def _direct(self, room, question: Question, first: str) -> str:
         """One sentence that answers the question's own words: what the robot does there,

@@ -63,11 +63,11 @@ class RoomWorldModels:
 
 
 @dataclass(frozen=True)
-class UserMap:
+class UserEstimate:
     """Stage 2 for one scenario: the typed result, the candidate maps and the estimate's
     index among them (the map the present stage compares with)."""
 
-    result: UserModelResult
+    result: UserModelResult | None  # None: an estimate for one question (xar ask)
     maps: UserMaps
     index: int
 
@@ -130,7 +130,8 @@ def room_world_models(world: World, manifest, agent, experience, rooms: dict, ou
     return RoomWorldModels(learned, ideal, entries)
 
 
-def estimate_user_map(world: World, scenario, room, learned: WorldModel, seed: int) -> UserMap:
+def estimate_user_map(world: World, scenario, room, learned: WorldModel, seed: int
+                      ) -> UserEstimate:
     """Which candidate map the scenario's user holds, by the manifest's method
     (``estimated``), and by each method beside it: CAV, posterior and AND-search."""
     queries = [world.parse_query(text, room) for text in scenario.user_model.queries]
@@ -146,7 +147,7 @@ def estimate_user_map(world: World, scenario, room, learned: WorldModel, seed: i
                              tuple(queries), {"cav": guess(estimate.cav),
                                               "posterior": guess(estimate.posterior),
                                               "and_search": guess(estimate.and_search)})
-    return UserMap(result, maps, estimate.estimated)
+    return UserEstimate(result, maps, estimate.estimated)
 
 
 def plan_or_warn(world: World, agent, room, start, seed: int, log: Callable[[str], Any]
@@ -186,7 +187,7 @@ def model_view(world: World, graph: WorldModel, room) -> ModelView:
 
 
 def explain_conditions(world: World, room, scenes: Sequence[Scene], models: RoomWorldModels,
-                       user: UserMap | None, locations, out: Path, folder: Path, seed: int
+                       user: UserEstimate | None, locations, out: Path, folder: Path, seed: int
                        ) -> dict[str, ConditionResult]:
     """Each condition's explanation of one scenario, in words and panels (under ``folder``,
     named relative to the run folder ``out``); the user's map is the candidate the estimate
