@@ -83,3 +83,14 @@ def chromium() -> str:
         pytest.fail("no `chromium` on PATH: the browser tests drive the system Chromium (`make "
                     "test` installs it on Debian; elsewhere install a Chromium named chromium)")
     return found
+
+
+@pytest.fixture(scope="module")
+def browser(chromium):
+    """A headless Chromium of the system's, through Playwright, for one test module."""
+    from playwright.sync_api import sync_playwright  # the browser tests only
+
+    with sync_playwright() as playwright:
+        launched = playwright.chromium.launch(executable_path=chromium, headless=True)
+        yield launched
+        launched.close()

@@ -16,7 +16,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from playwright.sync_api import sync_playwright
 
 from xar_pipeline.ask.server import create_app, running
 from xar_pipeline.evaluation.analyze import analyze_answers, read_answers
@@ -30,14 +29,6 @@ PARTICIPANTS = 6  # the tiny run has six conditions and one scenario: one visit 
 GONE = "the server responded with a status of 410"
 ALL_IMAGES_LOADED = "[...document.images].every(i => i.complete)"
 RADIO_GROUPS = "els => [...new Set(els.map(e => e.name))]"
-
-
-@pytest.fixture(scope="module")
-def browser(chromium):
-    with sync_playwright() as playwright:
-        launched = playwright.chromium.launch(executable_path=chromium, headless=True)
-        yield launched
-        launched.close()
 
 
 def new_study(tiny_run, folder: Path) -> tuple[Path, dict, list[dict]]:

@@ -54,6 +54,12 @@ class ModelView:
     features: Callable[[Sequence[State]], np.ndarray]
     feature_names: Sequence[str]
 
+    @classmethod
+    def seen(cls, graph: WorldModel, view) -> "ModelView":
+        """``graph`` with its states seen through ``view`` (a
+        :class:`~xar_pipeline.importance.SubjectiveView`: its ``features`` and names)."""
+        return cls(graph, view.features, view.feature_names)
+
     @cached_property
     def _node_features(self) -> tuple[dict, np.ndarray]:
         nodes = list(self.graph.nodes)

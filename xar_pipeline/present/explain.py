@@ -71,7 +71,7 @@ def explain_scenario(scenes: Sequence[Scene], room, learned: ModelView, ideal: M
         panels = render_strip(room, shown, possible, crossed, folder, condition,
                               depiction.panel_grid)
         text = explain_choice(choice, scenes, room, locations, denied, revealed,
-                              depiction.scene_phrase)
+                              say=depiction.scene_phrase)
         explanations[condition] = (
             Explanation(condition, tuple(shown), text, tuple(panels), crossed), choice)
     return explanations

@@ -99,7 +99,7 @@ def nothing_to_show(choice: Choice, scenes: Sequence[Scene]) -> str:
 
 def explain_choice(choice: Choice, scenes: Sequence[Scene], room,
                    locations: Mapping[str, Cell], denied: Sequence[tuple[str, Cell]] = (),
-                   revealed: Sequence[tuple[str, Cell]] = (), say=None) -> str:
+                   revealed: Sequence[tuple[str, Cell]] = (), *, say) -> str:
     """The sentence of one condition (§IV-E's forms); ``say(scene, room, locations, take)``
     says one scene in the room's world (:func:`scene_phrase` for the key/door room,
     :func:`object_phrase` for a MiniGrid env's).

@@ -180,12 +180,6 @@ def scenario_scenes(world: World, importance, agent, layout: Layout, ideal: Worl
                                      world.dynamics(room)))
 
 
-def model_view(world: World, graph: WorldModel, room) -> ModelView:
-    """A world model of ``room`` with its states seen as the agent sees them there."""
-    view = world.view(room)
-    return ModelView(graph, view.features, view.feature_names)
-
-
 def explain_conditions(world: World, room, scenes: Sequence[Scene], models: RoomWorldModels,
                        user: UserEstimate | None, locations, out: Path, folder: Path, seed: int
                        ) -> dict[str, ConditionResult]:
@@ -195,8 +189,9 @@ def explain_conditions(world: World, room, scenes: Sequence[Scene], models: Room
     user_view = None if user is None else user.maps.view(user.index)
     moved = None if user is None else user.maps.moved(user.index)
     explanations = explain_scenario(
-        scenes, room, model_view(world, models.learned[room.layout_id], room),
-        model_view(world, models.ideal[room.layout_id], room), user_view, locations, folder,
+        scenes, room, ModelView.seen(models.learned[room.layout_id], world.view(room)),
+        ModelView.seen(models.ideal[room.layout_id], world.view(room)), user_view, locations,
+        folder,
         seed, moved, depiction=world)
     return {name: ConditionResult(choice, explanation.text,
                                   tuple(str(p.relative_to(out)) for p in explanation.panel_paths),

@@ -125,6 +125,12 @@ class EgocentricView:
         return concept_objects(changes, before, after)
 
 
+def dynamics_view(dynamics) -> EgocentricView:
+    """The view of a MiniGrid room's states: MiniGrid's own 7 x 7 image of each
+    (``dynamics.observation(state)["image"]``, as ``ImgObsWrapper`` gives it)."""
+    return EgocentricView(lambda state: dynamics.observation(state)["image"])
+
+
 # -- reading two views -------------------------------------------------------------------------
 
 def _grid(values: dict) -> np.ndarray:

@@ -40,7 +40,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from playwright.sync_api import sync_playwright
 
 from tests.user_study.test_browser import Participant, assert_no_errors, stored, take_part
 from xar_pipeline.ask.server import create_app, running
@@ -102,14 +101,6 @@ def results(run) -> dict:
 def shots(tmp_path_factory) -> Path:
     """Where the browser tests leave screenshots of the pages, for a person to look at."""
     return tmp_path_factory.mktemp("shots")
-
-
-@pytest.fixture(scope="module")
-def browser(chromium):
-    with sync_playwright() as playwright:
-        launched = playwright.chromium.launch(executable_path=chromium, headless=True)
-        yield launched
-        launched.close()
 
 
 def assert_whole(answer: dict, run: Path) -> None:

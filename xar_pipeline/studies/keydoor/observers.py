@@ -88,7 +88,7 @@ def candidate_maps(room: KeyDoorLayout, family: str, believed: Sequence[KeyDoorL
         graph = enumerate_world_model(KeyDoorDynamics(layout))
         view = view_of(layout)
         maps[layout.layout_id] = question.realized_map(
-            graph, ModelView(graph, view.features, view.feature_names), concepts, observed_state)
+            graph, ModelView.seen(graph, view), concepts, observed_state)
     return maps
 
 

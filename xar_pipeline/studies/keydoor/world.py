@@ -221,17 +221,13 @@ class KeyDoorWorld:
 
     def observer_scenario(self, scenario, learned: WorldModel):
         room = self.room(scenario.layout)
-        return study_scenario(scenario, self.model_view(learned, room),
+        return study_scenario(scenario, ModelView.seen(learned, self.view(room)),
                               view_of=self.view)
 
     def question_maps(self, scenario, n_maps: int = 4) -> list[KeyDoorLayout]:
         user = scenario.user_model
         return candidate_rooms(scenario.layout, user.family, [user.true, user.estimate.room],
                                n_maps)
-
-    def model_view(self, graph: WorldModel, room: KeyDoorLayout) -> ModelView:
-        view = self.view(room)
-        return ModelView(graph, view.features, view.feature_names)
 
 
 class KeyDoorUserMaps:
@@ -247,7 +243,7 @@ class KeyDoorUserMaps:
 
     def view(self, index: int) -> ModelView:
         room = self.candidates[index]
-        return self._world.model_view(enumerate_world_model(KeyDoorDynamics(room)), room)
+        return ModelView.seen(enumerate_world_model(KeyDoorDynamics(room)), self._world.view(room))
 
     def moved(self, index: int) -> None:
         return None  # the present stage finds the differences from the maps' realizations

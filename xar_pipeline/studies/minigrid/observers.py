@@ -33,7 +33,7 @@ from xar_pipeline.user_model.minigrid import (
     candidate_dynamics,
     candidate_rooms,
 )
-from xar_pipeline.views.egocentric import EgocentricView
+from xar_pipeline.views.egocentric import dynamics_view
 from xar_pipeline.world_model import enumerate_world_model
 
 if TYPE_CHECKING:
@@ -103,9 +103,8 @@ def candidate_maps(world: MiniGridWorld, room: MiniGridDynamics, believed: Seque
     for user_map in question_rooms(world, room, believed, n_maps):
         dynamics = map_dynamics(world, room, user_map)
         graph = enumerate_world_model(dynamics, max_states=world.manifest.world_model.max_states)
-        view = EgocentricView(lambda state, d=dynamics: d.observation(state)["image"])
         maps[map_id(user_map)] = question.realized_map(
-            graph, ModelView(graph, view.features, view.feature_names), concepts,
+            graph, ModelView.seen(graph, dynamics_view(dynamics)), concepts,
             observed_state(dynamics))
     return maps
 

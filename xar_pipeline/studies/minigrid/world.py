@@ -47,7 +47,7 @@ from xar_pipeline.user_model.minigrid import (
     named_goals,
     parse_minigrid_query,
 )
-from xar_pipeline.views.egocentric import EgocentricView
+from xar_pipeline.views.egocentric import EgocentricView, dynamics_view
 from xar_pipeline.world_model import enumerate_world_model
 
 #: the user model's one family here (the key/door room's are user_model/candidates.py's)
@@ -150,7 +150,7 @@ class MiniGridWorld:
     @functools.cache
     def view(self, room: MiniGridDynamics) -> EgocentricView:
         """The room as the policy sees it: MiniGrid's own 7 x 7 image of each state."""
-        return EgocentricView(lambda state: room.observation(state)["image"])
+        return dynamics_view(room)
 
     def rewards(self, room: MiniGridDynamics) -> RewardModel:
         horizon = room.env.unwrapped.max_steps
@@ -266,16 +266,13 @@ class MiniGridWorld:
 
     def observer_scenario(self, scenario, learned: WorldModel):
         room = self.room(scenario.layout)
-        return study_scenario(scenario, self, room, self.model_view(learned, room))
+        return study_scenario(scenario, self, room, ModelView.seen(learned, self.view(room)))
 
     def question_maps(self, scenario, n_maps: int = 4) -> list:
         user = scenario.user_model
         return question_rooms(self, self.room(scenario.layout),
                               [user.true, user.estimate.room], n_maps)
 
-    def model_view(self, graph: WorldModel, room: MiniGridDynamics) -> ModelView:
-        view = self.view(room)
-        return ModelView(graph, view.features, view.feature_names)
 
 
 def _kind(obj) -> str:
@@ -301,8 +298,7 @@ class MiniGridUserMaps:
 
     def view(self, index: int) -> ModelView:
         candidate = self._maps.candidates[index]
-        seen = EgocentricView(lambda state: candidate.dynamics.observation(state)["image"])
-        return ModelView(candidate.world_model, seen.features, seen.feature_names)
+        return ModelView.seen(candidate.world_model, dynamics_view(candidate.dynamics))
 
     def moved(self, index: int) -> list[tuple[str, tuple]]:
         return moved_cells(self._room, self._maps.candidates[index].moved)
