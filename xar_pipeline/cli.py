@@ -5,28 +5,83 @@
 
 A run's process-wide settings are applied by ``run_experiment`` itself
 (:mod:`xar_pipeline.settings`), so this command and a Python caller get the same results.
-User errors print one line and exit with status 2, never a traceback.
+
+One error boundary, :func:`main`: a user's error (:class:`XarError`) and every failure xar
+can foresee (a file that cannot be read or written, input nested too deeply, memory run out)
+print one line, ``xar: error: ...``, and exit with status 2, never a traceback; text from a
+user's file is printed with its control characters escaped. Anything else is a bug in xar:
+one line says so and names a file holding the full traceback (status 70).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
+import time
+import traceback
 
-from xar_pipeline.errors import XarError
+from xar_pipeline.errors import XarError, printable
+
+BUG = 70  # EX_SOFTWARE: the exit status of a failure that is xar's own
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except XarError as exc:
-        print(f"xar: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("xar: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
+    except Exception as exc:  # noqa: BLE001 - the one boundary: every failure is one line
+        return _report(exc)
+
+
+def _report(exc: Exception) -> int:
+    """Print the one line ``exc`` deserves; the exit status."""
+    foreseen = _foreseen(exc)
+    if foreseen is not None:
+        print(f"xar: error: {printable(foreseen)}", file=sys.stderr)
+        return 2
+    where = _traceback_file(exc)
+    from xar_pipeline._version import __version__
+
+    print(printable(f"xar: internal error ({type(exc).__name__}: {str(exc)[:200]}); this is a "
+                    f"bug in xar {__version__}, not in your input: please report it with the "
+                    f"full traceback, in {where}"), file=sys.stderr)
+    return BUG
+
+
+def _foreseen(exc: Exception) -> str | None:
+    """The message of a failure xar foresees, or None for a bug."""
+    if isinstance(exc, XarError):
+        return str(exc)
+    if isinstance(exc, OSError):  # a full disk, an immutable folder, a name too long
+        name = exc.filename if exc.filename is not None else "a file"
+        return f"{name}: {exc.strerror or exc}; allowed: a path you can read and write, " \
+               "with space left"
+    if isinstance(exc, RecursionError):
+        return "input nested too deeply to read (a file of hundreds of nested lists or " \
+               "mappings); allowed: the files xar writes, or a hand-written manifest"
+    if isinstance(exc, MemoryError):
+        return "out of memory: a setting or file asks for more than this machine has; " \
+               "allowed: sizes this machine can hold (see the bounds in the README)"
+    return None
+
+
+def _traceback_file(exc: Exception) -> str:
+    """Write the full traceback of ``exc`` to a new private file; its path."""
+    text = "".join(traceback.format_exception(exc))
+    try:
+        fd, path = tempfile.mkstemp(prefix=f"xar-bug-{time.strftime('%Y%m%d-%H%M%S')}-",
+                                    suffix=".txt")
+        with os.fdopen(fd, "w", encoding="utf-8") as file:
+            file.write(text)
+        return path
+    except OSError:  # nowhere to write it: the last lines of it, then
+        return "(no file could be written) " + " | ".join(text.splitlines()[-3:])
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -196,7 +251,7 @@ def _ask(args) -> int:
             _print_answer(asker.ask(line.strip(), args.scenario, args.condition, args.session),
                           args.json)
         except XarError as exc:  # a refused question: said, and the next one asked
-            print(f"xar: error: {exc}", file=sys.stderr)
+            print(f"xar: error: {printable(str(exc))}", file=sys.stderr)
             failed += 1
         sys.stdout.flush()
     return 2 if failed else 0

@@ -6,6 +6,7 @@ as is, without a traceback.
 
 from __future__ import annotations
 
+import re
 import reprlib
 
 
@@ -25,6 +26,18 @@ def shown(value: object, limit: int = 40) -> str:
         return text
     size = f" ({len(value)} characters)" if isinstance(value, str) else ""
     return f"{text[:limit]}...{size}"
+
+
+#: the characters a terminal may act on: C0 controls (newline included: an error is one
+#: line), DEL and the C1 controls, of which ESC and CSI start escape sequences
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def printable(text: str) -> str:
+    """``text`` (a cell of a user's file, an error message quoting one) with every control
+    character written as an escape (``\\x1b``), so printing it cannot move the cursor, clear
+    the screen or retitle the terminal."""
+    return _CONTROL.sub(lambda found: f"\\x{ord(found[0]):02x}", text)
 
 
 def clipped(text: str, limit: int = 200) -> str:
@@ -54,6 +67,14 @@ class QueryError(XarError):
 
 class AnswersError(XarError):
     """A user-study answers file (``xar analyze``) has a missing column or a malformed row."""
+
+
+class FileWriteError(XarError):
+    """A file xar writes cannot be written: a full disk, a read-only or immutable folder."""
+
+
+class LinkError(XarError):
+    """A folder xar writes into holds a link, a FIFO or a file where xar writes its own."""
 
 
 class StudyError(XarError):

@@ -13,25 +13,35 @@
 - The temporary files a killed atomic write left, anywhere in the folder, are removed when
   the next run starts (those of files xar wrote: the journal names a file before its
   temporary file is made).
+- One run at a time: a run holds a lock on the folder itself (no file to link or replace),
+  and a second run into it is refused.
+- Nothing a run writes leaves the folder: every write is confined to it
+  (:func:`xar_pipeline._files.confined_to`), so a link someone put where xar writes a folder
+  (``panels/``) or a file of its own (the journal) is refused, and the marker and journal are
+  read with bounds.
 """
 
 from __future__ import annotations
 
-import json
+import fcntl
 import os
 from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
 from typing import Any, Iterator
 
-from xar_pipeline._files import note_written, recording_writes, temp_target, write_json
+from xar_pipeline._files import (confined_to, note_written, open_owned, read_bounded,
+                                 read_json, recording_writes, temp_target, write_json)
 from xar_pipeline._version import __version__
-from xar_pipeline.errors import RunFolderError
+from xar_pipeline.errors import RunFolderError, shown
 from xar_pipeline.run.results import RESULTS_FILE
 
 MARKER = "xar-run.json"
 JOURNAL = ".xar-run.log"  # one path a line: files written since the last finished run
 #: written last by every study, so they must not outlive a run that did not finish
 RESULTS = (RESULTS_FILE, "report.html")
+#: the largest marker or journal read back: a run writes a few thousand files, each named
+#: in under 200 bytes, so 16 MB is far past any run and still a small read
+MAX_RECORD_BYTES = 16 * 2**20
 
 
 @contextmanager
@@ -42,19 +52,20 @@ def run_folder(out_dir: str | Path, manifest: Any, force: bool = False) -> Itera
     earlier runs this one did not write are removed. Raises :class:`RunFolderError` for a
     folder that is not xar's (unless ``force``)."""
     out = _created(Path(out_dir))
-    _claim(out, manifest, force)
-    owned = _owned_files(out)
-    remove_temp_files(out, owned)
-    for name in RESULTS:
-        if name in owned:
-            (out / name).unlink(missing_ok=True)
-    written: set[str] = set()
-    with recording_writes(lambda path: _record(out, written, path)):
-        yield out
-    for relative in sorted(owned - written):
-        _remove(out, relative)
-    _write_marker(out, manifest, sorted(written))
-    (out / JOURNAL).unlink(missing_ok=True)  # after the marker: it now lists every file
+    with _locked(out), confined_to(out):
+        _claim(out, manifest, force)
+        owned = _owned_files(out)
+        remove_temp_files(out, owned)
+        for name in RESULTS:
+            if name in owned:
+                (out / name).unlink(missing_ok=True)
+        written: set[str] = set()
+        with recording_writes(lambda path: _record(out, written, path)):
+            yield out
+        for relative in sorted(owned - written):
+            _remove(out, relative)
+        _write_marker(out, manifest, sorted(written))
+        (out / JOURNAL).unlink(missing_ok=True)  # after the marker: it now lists every file
 
 
 def keep(path: str | Path) -> None:
@@ -85,14 +96,32 @@ def _created(out: Path) -> Path:
     return out
 
 
+@contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    """``out`` for this process alone: a second run into one folder would replace the first
+    one's results and leave its files listed nowhere. The lock is on the folder itself, so it
+    leaves no file behind and goes with the process, however it ends."""
+    folder = os.open(out, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    try:
+        try:
+            fcntl.flock(folder, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunFolderError(f"{out}: another xar run is writing into this folder; wait "
+                                 "for it to finish, or give --out another folder") from None
+        yield
+    finally:
+        os.close(folder)  # and the lock with it
+
+
 def _claim(out: Path, manifest: Any, force: bool) -> None:
     """Make ``out`` this run's folder, unless it already is an xar run folder."""
     if _read_marker(out) is not None:
         return
     entries = sorted(p.name for p in out.iterdir())
     if entries and not force:
+        count = "1 entry" if len(entries) == 1 else f"{len(entries)} entries"
         raise RunFolderError(
-            f"{out}: holds {len(entries)} entries (e.g. {entries[0]!r}) but no {MARKER}, so it "
+            f"{out}: holds {count} (e.g. {shown(entries[0])}) but no {MARKER}, so it "
             "is not an xar run folder; give --out a new or empty folder, or add --force to "
             "write into it anyway (xar then removes nothing it did not write)")
     _write_marker(out, manifest, [])
@@ -101,12 +130,13 @@ def _claim(out: Path, manifest: Any, force: bool) -> None:
 def _read_marker(out: Path) -> dict | None:
     """The marker's contents, None if there is none; an error if it is not xar's."""
     path = out / MARKER
-    if not path.is_file():
+    if not os.path.lexists(path):
         return None
     try:
-        marker = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise _bad_marker(path, f"unreadable: {exc}") from None
+        marker = read_json(path, MAX_RECORD_BYTES, RunFolderError, "marker",
+                           "the marker xar writes", inside=out)
+    except RunFolderError as exc:
+        raise _bad_marker(path, str(exc).removeprefix(f"{path}: ")) from None
     if not isinstance(marker, dict) or not isinstance(marker.get("files"), list) or not all(
             isinstance(f, str) for f in marker["files"]):
         raise _bad_marker(path, "no list of file names under 'files'")
@@ -128,8 +158,9 @@ def _owned_files(out: Path) -> set[str]:
     killed run's last line may be cut short; it then names no file, or one xar wrote)."""
     marker = _read_marker(out) or {"files": []}
     journal = out / JOURNAL
-    lines = journal.read_text(encoding="utf-8", errors="replace").splitlines() \
-        if journal.is_file() else []
+    lines = read_bounded(journal, MAX_RECORD_BYTES, RunFolderError, "journal",
+                         "the journal xar writes", inside=out).decode(
+        "utf-8", errors="replace").splitlines() if os.path.lexists(journal) else []
     return {name for name in [*marker["files"], *lines] if _inside(name)}
 
 
@@ -146,8 +177,9 @@ def _record(out: Path, written: set[str], path: Path) -> None:
     if not _inside(relative) or relative in written:
         return  # outside the run folder, the marker itself, or already noted
     written.add(relative)
-    with open(out / JOURNAL, "a", encoding="utf-8") as journal:
-        journal.write(relative + "\n")
+    journal = open_owned(out / JOURNAL, os.O_WRONLY | os.O_APPEND, RunFolderError)
+    with open(journal, "a", encoding="utf-8") as written_to:
+        written_to.write(relative + "\n")
 
 
 def _remove(out: Path, relative: str) -> None:
