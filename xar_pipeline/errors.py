@@ -86,8 +86,9 @@ def short_text(value, what: str, limit: int, allowed: str, error: type[XarError]
     reads it), else ``error``: "``what`` <value>: a <type>, not a text; allowed: ``allowed``",
     or "...: too long; allowed: at most ``limit`` characters"."""
     if not isinstance(value, str):
-        raise error(f"{what} {shown(value)}: a {type(value).__name__}, not a text; allowed: "
-                    f"{allowed}")
+        kind = type(value).__name__
+        raise error(f"{what} {shown(value)}: {'an' if kind[0] in 'aeiou' else 'a'} {kind}, not "
+                    f"a text; allowed: {allowed}")
     if len(value) > limit:
         raise error(f"{what} {shown(value)}: too long; allowed: at most {limit} characters")
     return value
