@@ -138,7 +138,7 @@ def test_a_folder_that_cannot_be_asked_says_why(run_copy, tmp_path):
     with pytest.raises(AskError, match="policy.zip: missing"):
         open_run(run_copy)
     (run_copy / "results.json").write_text("{not json")
-    with pytest.raises(AskError, match="not the results of a run xar wrote"):
+    with pytest.raises(AskError, match="results.json: not JSON"):
         open_run(run_copy)
 
 
@@ -220,7 +220,8 @@ def test_a_damaged_session_is_one_line_and_stays_as_it_was(run_copy, content):
     path = run_copy / "ask" / "s" / "session.json"
     path.parent.mkdir(parents=True)
     path.write_text(content)
-    with pytest.raises(AskError, match="session.json: not a session of this run .*delete it"):
+    with pytest.raises(AskError, match="session.json: not (a session of this run|JSON) .*"
+                                       "delete it"):
         open_run(run_copy).ask("why not left at (1,2) facing north?", session="s")
     assert path.read_text() == content
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from xar_pipeline.ask.questions import AskError
+from xar_pipeline.errors import shown
 from xar_pipeline.run.results import read_results
 
 #: the studies whose run folders can be asked, env.id -> what answers
@@ -22,11 +23,12 @@ ASKABLE = ("keydoor", "minigrid", "gridworld", "aibo_survival", "aibo_preference
 def open_run(run_dir: str | Path):
     """The asker of the finished run in ``run_dir``; an :class:`AskError` naming what is
     wrong for a folder that is missing, holds no finished run, or one of a study that cannot
-    be asked."""
+    be asked. Its results.json is read bounded (:func:`~xar_pipeline.run.results.
+    read_results`), and the asker checks each field it uses: a run folder is anyone's."""
     run = Path(run_dir).resolve()
     results, study = read_results(run, AskError, "to ask about")
     if study not in ASKABLE:
-        raise AskError(f"{run_dir}: a run of the {study!r} study; xar ask answers runs of "
+        raise AskError(f"{run_dir}: a run of the {shown(study)} study; xar ask answers runs of "
                        f"{', '.join(ASKABLE)}")
     from xar_pipeline.run.registry import STUDIES
 

@@ -15,14 +15,16 @@ in ``policy.zip``, the learned world models) once and builds the run's world
    (no Monte Carlo check: an answer is meant to come in under a second);
 5. says and draws every condition's explanation (panels in ``RUN/ask/<session>/<n>/``).
 
-Nothing is trained, and nothing the run wrote is changed.
+Nothing is trained, and nothing the run wrote is changed; nothing is written outside the run
+folder either, whatever links someone left in it, and every file read back (results.json,
+session.json, a world model) is read bounded and checked field by field.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import fcntl
-import json
+import os
 import re
 import shutil
 import time
@@ -31,14 +33,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
-from xar_pipeline._files import write_json
+from xar_pipeline._files import confined_to, is_inside, open_owned, read_json, write_json
 from xar_pipeline.agents.evaluate import RememberedPolicy
 from xar_pipeline.ask.questions import AskError, Question, parse_question, question_text
 from xar_pipeline.config import FILE_NAME
 from xar_pipeline.envs.grid import DIRECTION_NAMES
-from xar_pipeline.errors import XarError, shown
+from xar_pipeline.errors import LinkError, XarError, shown
 from xar_pipeline.importance import explain_plan
 from xar_pipeline.present.conditions import CONDITIONS
+from xar_pipeline.run.results import RESULTS_FILE, run_file, typed, value_at
 from xar_pipeline.run.seeds import Seeds, derive
 from xar_pipeline.scenario.pipeline import (
     RoomWorldModels,
@@ -51,6 +54,10 @@ from xar_pipeline.world_model import load_world_model
 
 ASK_FOLDER = "ask"
 SESSION_FILE = "session.json"
+LOCK_FILE = ".lock"
+#: the largest session.json read back: about 30,000 questions
+SESSION_LIMIT = 8 * 2**20
+SESSION_ALLOWED = "a session file xar wrote (delete it to start the session anew)"
 DEFAULT_SESSION = "default"
 DEFAULT_CONDITION = "wmimp"
 
@@ -119,12 +126,14 @@ class ScenarioAsker:
         from xar_pipeline.run.registry import parse_manifest, world_of
 
         self.run, self.name = run, run.name
-        data = dict(results["manifest"])
+        where = run / RESULTS_FILE
+        data = dict(value_at(results, ("manifest",), dict, where, AskError))
         # The policy the run explained is its policy.zip; the manifest's path is where it
         # came from (maybe no longer there).
-        algorithm = (data.pop("policy", None) or {}).get("algorithm", "ppo")
+        algorithm = _algorithm(typed(data.pop("policy", None), (dict, type(None)),
+                                     f"{where}: manifest.policy", AskError), where)
         try:
-            self.manifest = parse_manifest(data, source=str(run / "results.json"))
+            self.manifest = parse_manifest(data, source=str(where))
         except XarError as exc:
             raise AskError(f"{run}: its results.json holds no manifest this xar reads ({exc})"
                            ) from None
@@ -136,13 +145,13 @@ class ScenarioAsker:
         self.seeds = Seeds(self.manifest.seed, _study_seeds(self.manifest.env.id))
         # a fixed policy asked again and again about the few states of one room (a plan's
         # sampled tries revisit them): each observation computed once, for every question
-        self.agent = RememberedPolicy(_load_agent(self.world, run / "policy.zip", algorithm))
+        self.agent = RememberedPolicy(_load_agent(self.world, run, algorithm))
         self._scenarios = {s.id: s for s in self.manifest.scenarios}
         self.scenarios = tuple(self._scenarios)
         self._maps: dict[str, Any] = {}
         self._learned: dict[str, Any] = {}
         self._ideal: dict[str, Any] = {}
-        self._entries = results.get("world_models", {})
+        self._entries = value_at(results, ("world_models",), dict, where, AskError, {})
 
     # -- what the ask page draws -------------------------------------------------------------
 
@@ -184,7 +193,7 @@ class ScenarioAsker:
             raise AskError(f"question {text!r}: the robot can never be "
                            f"{self.world.state_words(room, question.state)} in this room (it "
                            "cannot get there from its start); ask about a state it can reach")
-        with _one_at_a_time(self.run / ASK_FOLDER / session):  # across processes too
+        with _one_at_a_time(self.run, session):  # across processes too; no write leaves run
             earlier, read = self._session(session)
             number = len(earlier) + 1
             steps = plan_or_warn(self.world, self.agent, room, question.state,
@@ -238,8 +247,12 @@ class ScenarioAsker:
     def _learned_model(self, room):
         """The robot's learned world model of ``room``, as the run saved it."""
         if room.layout_id not in self._learned:
-            entry = self._entries.get(room.layout_id, {}).get("learned", {})
-            path = self.run / entry.get("path", f"world_models/{room.layout_id}_learned.graphml")
+            field = f"{self.run / RESULTS_FILE}: world_models.{room.layout_id}"
+            entry = typed(self._entries.get(room.layout_id, {}), dict, field, AskError)
+            learned = typed(entry.get("learned", {}), dict, f"{field}.learned", AskError)
+            path = run_file(self.run, learned.get(
+                "path", f"world_models/{room.layout_id}_learned.graphml"),
+                f"{field}.learned.path", AskError)
             self._learned[room.layout_id] = load_world_model(path)
         return self._learned[room.layout_id]
 
@@ -290,19 +303,30 @@ class ScenarioAsker:
         """The session's earlier questions, each ``{"text", "scenario"}``, and each read again
         in its scenario's room; a file xar did not write is one line naming it."""
         path = self.run / ASK_FOLDER / session / SESSION_FILE
-        if not path.is_file():
-            return [], []
+        entries = _read_session(self.run, path)
         try:
-            entries = json.loads(path.read_text(encoding="utf-8"))["questions"]
-            if not isinstance(entries, list) or not all(
-                    isinstance(e, dict) and isinstance(e.get("text"), str)
-                    and isinstance(e.get("scenario"), str) for e in entries):
-                raise ValueError("each question must be {text, scenario}")
             return entries, [parse_question(e["text"], self._room(self._scenario(
                 e["scenario"])), self.world) for e in entries]
-        except (OSError, ValueError, KeyError, TypeError, AskError) as exc:
+        except AskError as exc:
             raise AskError(f"{path}: not a session of this run ({exc}); delete it to start the "
                            "session anew") from None
+
+
+def _read_session(run: Path, path: Path) -> list[dict]:
+    """The questions of the session file ``path`` in ``run``, each ``{"text", "scenario"}``
+    (none where there is no file yet); one line for a file xar did not write: a link out of
+    the run, a FIFO, one too big or too deep, or one not of that shape."""
+    if not os.path.lexists(path):
+        return []
+    found = read_json(path, SESSION_LIMIT, AskError, "session file", SESSION_ALLOWED,
+                      inside=run)
+    entries = found.get("questions") if isinstance(found, dict) else None
+    if not isinstance(entries, list) or not all(
+            isinstance(e, dict) and isinstance(e.get("text"), str)
+            and isinstance(e.get("scenario"), str) for e in entries):
+        raise AskError(f"{path}: not a session of this run (each question must be {{text, "
+                       "scenario}); delete it to start the session anew")
+    return entries
 
 
 def _study_seeds(study: str) -> tuple[str, ...]:
@@ -316,23 +340,41 @@ def _study_seeds(study: str) -> tuple[str, ...]:
 
 
 @contextmanager
-def _one_at_a_time(folder: Path) -> Iterator[None]:
-    """Hold the session folder's lock: its questions are numbered and written by one answer
-    at a time, whichever process asks (``xar ask`` beside ``xar serve``)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / ".lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+def _one_at_a_time(run: Path, session: str) -> Iterator[None]:
+    """Hold the session's lock: its questions are numbered and written by one answer at a
+    time, whichever process asks (``xar ask`` beside ``xar serve``). Within, no write leaves
+    ``run`` through a link (:func:`~xar_pipeline._files.confined_to`): the session's folder
+    is made, and its lock opened (never emptied), through none."""
+    with confined_to(run):
+        lock = open_owned(run / ASK_FOLDER / session / LOCK_FILE, os.O_RDWR, LinkError)
         try:
+            fcntl.flock(lock, fcntl.LOCK_EX)
             yield
         finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
+            os.close(lock)  # and the lock with it
 
 
-def _load_agent(world, path: Path, algorithm: str):
+def _algorithm(policy: dict | None, where: Path) -> str:
+    """The algorithm of the policy the run explained: the manifest's ``policy`` entry's,
+    PPO where the run trained its own."""
+    from xar_pipeline.agents.sb3 import ALGORITHMS
+
+    if policy is None:
+        return "ppo"
+    found = typed(policy.get("algorithm", "ppo"), str, f"{where}: manifest.policy.algorithm",
+                  AskError)
+    return _checked(found, ALGORITHMS, f"{where}: manifest.policy.algorithm")
+
+
+def _load_agent(world, run: Path, algorithm: str):
     """The run's policy, loaded as data."""
-    if not path.is_file():
+    path = run / "policy.zip"
+    if not os.path.lexists(path):
         raise AskError(f"{path}: missing; a run folder without a policy has no robot to ask "
                        "(run the manifest first)")
+    if not path.is_file() or not is_inside(path, run):
+        raise AskError(f"{path}: not a plain file inside the run folder (a link out of it, "
+                       "a folder, a FIFO); allowed: the policy.zip the run wrote")
     if algorithm == "ppo":
         from xar_pipeline.run.training import load_policy
 
@@ -353,7 +395,7 @@ def _checked(value: str, allowed, field: str) -> str:
 
 
 def _session_name(name: str) -> str:
+    """``name`` if it may name the session's folder (an id: no ``/``, no ``..``)."""
     if not isinstance(name, str) or not re.fullmatch(FILE_NAME["pattern"], name):
-        raise AskError(f"session: got {shown(name)}; allowed: letters, digits, _ and -, at "
-                       "most 64 characters, starting with a letter or digit")
+        raise AskError(f"session: got {shown(name)}; allowed: {FILE_NAME['pattern_text']}")
     return name

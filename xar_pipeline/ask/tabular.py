@@ -25,11 +25,15 @@ from typing import Any
 import numpy as np
 
 from xar_pipeline.ask.questions import AskError
-from xar_pipeline.errors import shown
+from xar_pipeline.errors import short_text, shown
+from xar_pipeline.run.results import RESULTS_FILE, run_id, typed, value_at
 
 _QUESTION = re.compile(r"^\s*why\s+(?P<not>not\s+)?(?P<action>[a-z_]+)\s+(?:at|in|with)\s+"
                        r"(?P<state>.+?)\s*\??\s*$", re.IGNORECASE | re.DOTALL)
 MAX_LENGTH = 200
+MAX_NAME_LENGTH = 64  # a state's or an action's name in results.json
+#: the grid world's estimates of the probability of success, beside its Q-table
+GRID_METHODS = ("memory", "learning", "introspection")
 
 
 @dataclass(frozen=True)
@@ -114,9 +118,33 @@ class _GridTables:
     def __init__(self, tables: dict, greedy: dict):
         self.q = tables["q_values"]
         self.greedy = greedy
-        self.p = {m: tables[m] for m in ("memory", "learning", "introspection")}
+        self.p = {m: tables[m] for m in GRID_METHODS}
         self.states = tuple(self.q)
         self.actions = tuple(next(iter(self.q.values())))
+
+    @classmethod
+    def read(cls, results: dict, task: str, where: Path) -> _GridTables:
+        """The task's tables in ``results``, each cell of Q and of every method's
+        probability of success a number or null for every action, and the run's greedy
+        actions, texts; else one line naming the field."""
+        from xar_pipeline.studies.gridworld.run import VOCABULARY
+
+        q = value_at(results, ("success", task, "q_values"), dict, where, AskError)
+        if not q:
+            raise AskError(f"{where}: success.{task}.q_values: empty; allowed: the Q-table "
+                           "the run wrote (run its manifest again)")
+        for state in q:
+            _name(state, f"{where}: success.{task}.q_values key")
+            for name in ("q_values", *GRID_METHODS):
+                for action in VOCABULARY.names:
+                    value_at(results, ("success", task, name, state, action),
+                             (int, float, type(None)), where, AskError)
+        greedy = value_at(results, ("policy", "greedy_actions", task), dict, where, AskError,
+                          {})
+        for state, action in greedy.items():
+            _name(state, f"{where}: policy.greedy_actions.{task} key")
+            _name(action, f"{where}: policy.greedy_actions.{task}.{state}")
+        return cls(results["success"][task], greedy)
 
     def answer(self, state: str, kind: str, action: str):
         from xar_pipeline.present import tabular
@@ -147,6 +175,21 @@ class _GridTables:
 class _PetAnswers:
     """The pet robot's answers for every state it acts in, as its run wrote them."""
 
+    @classmethod
+    def read(cls, explanations: Any, field: str) -> _PetAnswers:
+        """The answers of ``explanations`` (results.json's ``field``), each a mapping of
+        texts (its state and actions short names, its ``cost`` a text or null); else one
+        line naming the field."""
+        for i, entry in enumerate(typed(explanations, list, field, AskError)):
+            where = f"{field}[{i}]"
+            typed(entry, dict, where, AskError)
+            for key in ("state", "action", "other"):
+                _name(value_at(entry, (key,), str, where, AskError), f"{where}.{key}")
+            for key in ("why", "why_not", "technical", "why_not_technical"):
+                value_at(entry, (key,), str, where, AskError)
+            value_at(entry, ("cost",), (str, type(None)), where, AskError, None)
+        return cls(explanations)
+
     def __init__(self, explanations: list):
         self.by_state = {e["state"]: e for e in explanations}
         self.states = tuple(self.by_state)
@@ -174,15 +217,31 @@ def _said(answer: dict, by_method_key: str, method: str, contradicts: bool, pref
 
 
 def _scenario_tables(study: str, results: dict, run: Path) -> dict:
-    try:
-        if study == "gridworld":
-            greedy = results["policy"].get("greedy_actions", {})
-            return {task: _GridTables(tables, greedy.get(task, {}))
-                    for task, tables in results["success"].items()}
-        if study == "aibo_survival":
-            return {"survival": _PetAnswers(results["explanations"])}
-        return {user: _PetAnswers(found["explanations"])
-                for user, found in results["users"].items()}
-    except (KeyError, TypeError, AttributeError, StopIteration) as exc:
-        raise AskError(f"{run / 'results.json'}: not the results of a finished {study} run "
-                       f"(missing {exc}); run its manifest again") from None
+    """What answers each of the run's scenarios (the grid world's tasks, the preference
+    robot's users, the survival robot's one), read from ``results`` with every field it
+    uses checked: one line naming a field missing or of the wrong type."""
+    where = run / RESULTS_FILE
+    if study == "aibo_survival":
+        return {"survival": _PetAnswers.read(results.get("explanations"),
+                                             f"{where}: explanations")}
+    key = "success" if study == "gridworld" else "users"
+    found = value_at(results, (key,), dict, where, AskError)
+    if not found:
+        raise AskError(f"{where}: {key}: empty; allowed: the {key} the run wrote (run its "
+                       "manifest again)")
+    for name in found:  # each a scenario: named in messages and by --scenario
+        run_id(name, f"{where}: {key} key", AskError)
+    if study == "gridworld":
+        return {task: _GridTables.read(results, task, where) for task in found}
+    return {user: _PetAnswers.read(value_at(found, (user, "explanations"), list,
+                                            f"{where}: users", AskError),
+                                   f"{where}: users.{user}.explanations") for user in found}
+
+
+def _name(value: Any, field: str) -> str:
+    """``value`` if it is a short name one line can quote (a state, an action)."""
+    short_text(value, field, MAX_NAME_LENGTH, f"a name of at most {MAX_NAME_LENGTH} "
+               "characters", AskError)
+    if not value.isprintable():
+        raise AskError(f"{field}: got {shown(value)}; allowed: a name of printable characters")
+    return value

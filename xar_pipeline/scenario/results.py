@@ -11,9 +11,19 @@ them back.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping
 
-from xar_pipeline.present.conditions import Choice
+from xar_pipeline.errors import RunFolderError, XarError, clipped, shown
+from xar_pipeline.present.conditions import CONDITIONS, Choice
+from xar_pipeline.run.results import (
+    RESULTS_FILE,
+    relative_path,
+    run_file,
+    run_id,
+    typed,
+    value_at,
+)
 from xar_pipeline.types import Scene
 from xar_pipeline.user_model.cav import Query
 
@@ -86,8 +96,15 @@ class ConditionResult:
                 "crossed": [list(cell) for cell in self.crossed]}
 
     @classmethod
-    def from_dict(cls, condition: str, data: Mapping[str, Any]) -> ConditionResult:
-        return cls(Choice.from_dict(condition, data), data["text"], tuple(data["panels"]),
+    def from_dict(cls, condition: str, data: Mapping[str, Any], run: Path | None = None,
+                  where: str = "condition", error: type[Exception] = RunFolderError
+                  ) -> ConditionResult:
+        """Read back; each panel a path in the run folder (:func:`_file`), else ``error``
+        naming it (``where``: the condition, "RUN/results.json: scenarios[0].conditions.imp")."""
+        panels = typed(data["panels"], list, f"{where}.panels", error)
+        return cls(Choice.from_dict(condition, data), data["text"],
+                   tuple(_file(run, p, f"{where}.panels[{i}]", error)
+                         for i, p in enumerate(panels)),
                    tuple(tuple(cell) for cell in data["crossed"]))
 
 
@@ -117,12 +134,67 @@ class ScenarioResult:
                    if self.conditions is not None else {})}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], world: World) -> ScenarioResult:
-        user, scenes, conditions = (data.get(k) for k in ("user_model", "scenes", "conditions"))
-        return cls(data["id"], world.read_layout(data["layout"]), data["layout_id"],
+    def from_dict(cls, data: Mapping[str, Any], world: World, run: Path | None = None,
+                  where: str = "scenario", error: type[Exception] = RunFolderError
+                  ) -> ScenarioResult:
+        """Read back what ``world`` wrote. The id and every file path are checked first, each
+        ``error`` naming its field (``where``: the scenario, "RUN/results.json:
+        scenarios[0]"): the id by the manifests' rule, a path inside ``run`` (or, without
+        ``run``, a relative one with no ``..``). Other fields missing or of the wrong type
+        raise what reading them raises (:func:`read_scenarios` says which scenario)."""
+        scenario_id = run_id(data.get("id"), f"{where}.id", error)
+        start_image = _file(run, data.get("start_image"), f"{where}.start_image", error)
+        conditions = typed(data.get("conditions"), (dict, type(None)), f"{where}.conditions",
+                           error)
+        for name in conditions or ():
+            if name not in CONDITIONS:
+                raise error(f"{where}.conditions: got {shown(name)}; allowed: "
+                            f"{', '.join(CONDITIONS)}")
+        user, scenes = data.get("user_model"), data.get("scenes")
+        return cls(scenario_id, world.read_layout(data["layout"]), data["layout_id"],
                    tuple(data["query"]), {k: tuple(v) for k, v in data["locations"].items()},
-                   data["start_image"],
+                   start_image,
                    None if user is None else UserModelResult.from_dict(user, world),
                    None if scenes is None else tuple(Scene.from_dict(s) for s in scenes),
                    None if conditions is None else {
-                       name: ConditionResult.from_dict(name, c) for name, c in conditions.items()})
+                       name: ConditionResult.from_dict(name, c, run,
+                                                       f"{where}.conditions.{name}", error)
+                       for name, c in conditions.items()})
+
+
+def read_scenarios(results: Mapping[str, Any], world: World, run: Path,
+                   error: type[Exception]) -> list[ScenarioResult]:
+    """Every scenario of the run ``run``'s ``results`` (as :func:`~xar_pipeline.run.results.
+    read_results` read them), typed by :meth:`ScenarioResult.from_dict` with its checks; a
+    field missing or of the wrong type, or two scenarios with one id, is ``error`` naming the
+    scenario, in one line."""
+    where = Path(run) / RESULTS_FILE
+    found: list[ScenarioResult] = []
+    for i, entry in enumerate(value_at(results, ("scenarios",), list, where, error)):
+        field = f"{where}: scenarios[{i}]"
+        try:
+            scenario = ScenarioResult.from_dict(typed(entry, dict, field, error), world, run,
+                                                field, error)
+        except error:
+            raise
+        except XarError as exc:  # the world's own reader's (a layout off its grid)
+            raise error(f"{field}: {exc}") from None
+        except (KeyError, IndexError, TypeError, ValueError, AttributeError) as exc:
+            why = f"missing {exc}" if isinstance(exc, KeyError) else \
+                clipped(" ".join(str(exc).split()), 80)
+            raise error(f"{field}: not a scenario as xar writes it ({why}); run the manifest "
+                        "again") from None
+        if any(s.id == scenario.id for s in found):
+            raise error(f"{field}.id: got {shown(scenario.id)} a second time; allowed: each "
+                        "scenario's own id")
+        found.append(scenario)
+    return found
+
+
+def _file(run: Path | None, value: Any, field: str, error: type[Exception]) -> str:
+    """``value``, a path in the run folder, checked: inside ``run`` (through any link) where
+    it is given, else relative with no ``..``."""
+    if run is None:
+        return relative_path(value, field, error)
+    run_file(run, value, field, error)
+    return value

@@ -17,6 +17,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from xar_pipeline.errors import RunFolderError
+from xar_pipeline.run.results import relative_path, run_id
+
 #: ``{state name: {action: value}}``, None where undefined (never tried, not allowed)
 Table = Mapping[str, Mapping[str, "float | None"]]
 
@@ -73,6 +76,12 @@ class Tables:
 
 def _explanations(data: Mapping[str, Any]) -> tuple[Explanation, ...]:
     return tuple(map(Explanation.from_dict, data["explanations"]))
+
+
+def _figure(data: Mapping[str, Any], name: str) -> str:
+    """The path of figure ``name`` in ``data["figures"]``: relative, no ``..`` (it is read
+    below the run folder), else a :class:`RunFolderError` naming the field."""
+    return relative_path(data["figures"][name], f"figures.{name}", RunFolderError)
 
 
 # -- survival ----------------------------------------------------------------------------------
@@ -147,7 +156,7 @@ class SurvivalResults:
         return cls(SurvivalEvaluation.from_dict(policy), policy["greedy_actions"],
                    Training.from_dict(policy["training"]), data["survival_table"],
                    data["paper_survival_table"], Tables.from_dict(data), data["world_models"],
-                   _explanations(data), data["figures"]["q_values"])
+                   _explanations(data), _figure(data, "q_values"))
 
 
 # -- preferences -------------------------------------------------------------------------------
@@ -215,7 +224,7 @@ class UserResult:
                    tuple(data["learnt_sequence"]), data["decided"], data["recovered"],
                    data["greedy_actions"], tuple(map(Session.from_dict, data["sessions"])),
                    Tables.from_dict(data), data["world_models"], _explanations(data),
-                   data["figures"]["q_values"])
+                   _figure(data, "q_values"))
 
 
 @dataclass(frozen=True)
@@ -256,5 +265,8 @@ class PreferenceResults:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "PreferenceResults":
-        return cls({name: UserResult.from_dict(u) for name, u in data["users"].items()},
-                   data["figures"]["episode_lengths"])
+        """Read back; a user's name (an id) or a figure's path (in the run folder) that
+        xar would not write is a :class:`RunFolderError` naming its field."""
+        return cls({run_id(name, "users key", RunFolderError):
+                    UserResult.from_dict(u) for name, u in data["users"].items()},
+                   _figure(data, "episode_lengths"))
