@@ -197,13 +197,13 @@ def read_bounded(path: Path, limit: int, error: type[Exception], name: str, allo
     except FileNotFoundError:
         raise error(f"{path}: no such {name}") from None
     except OSError as exc:
-        if os.path.isdir(path):
-            raise error(f"{path}: a folder; allowed: {allowed}") from None
         raise error(f"{path}: cannot read it ({exc.strerror}); allowed: {allowed}") from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):  # a folder opens too, on Linux
+        os.close(fd)
+        what = "a folder" if stat.S_ISDIR(mode) else f"{_kind(mode)}, not a file"
+        raise error(f"{path}: {what}; allowed: {allowed}")
     with os.fdopen(fd, "rb") as handle:
-        mode = os.fstat(fd).st_mode
-        if not stat.S_ISREG(mode):
-            raise error(f"{path}: {_kind(mode)}, not a file; allowed: {allowed}")
         try:
             data = handle.read(limit + 1)
         except OSError as exc:

@@ -7,10 +7,13 @@ field (``env.size``, ``scenarios[1].layout.door``), the value and what is allowe
 defines its manifest in ``studies/<study>/manifest.py``; :mod:`xar_pipeline.run.registry`
 picks the study by ``env.id``.
 
-A manifest file is read by :func:`read_yaml`, with limits: a manifest is a hand-written page
-of settings, so anything far beyond one (a huge file, deep nesting, an alias that expands
-exponentially, a number of thousands of digits) is refused before it costs time or memory,
-and a key written twice is an error rather than a silent choice of the last one.
+A manifest file is read by :func:`read_yaml` (a ``--set`` value by :func:`parse_yaml_text`,
+the same reader), with limits: a manifest is a hand-written page of settings, so anything far
+beyond one (a huge file, deep nesting, an alias that expands exponentially, a number of
+thousands of digits) is refused before it costs time or memory, a key written twice is an
+error rather than a silent choice of the last one, and a value JSON has not (a date, a set,
+bytes) is refused by its line. A number that a run allocates memory in proportion to is
+bounded by what it allocates (its field's metadata, or its section's check).
 """
 
 from __future__ import annotations
@@ -30,12 +33,17 @@ import yaml
 from xar_pipeline._files import read_bounded
 from xar_pipeline.errors import ManifestError, clipped, shown
 
+#: the names Windows keeps for devices, in any case: ``CON.graphml`` opens the console there
+WINDOWS_DEVICES = r"(?i:CON|PRN|AUX|NUL|COM[0-9]|LPT[0-9])"
+
 #: the metadata of a field whose value names files (a scenario id, a user name): letters,
-#: digits, ``_`` and ``-``, at most 64 characters. No dot, so that no id plus the suffix xar
-#: adds (``_start.png``) can be another id's file.
-FILE_NAME = {"pattern": r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}",
+#: digits, ``_`` and ``-``, at most 64 characters, and no Windows device name. No dot, so that
+#: no id plus the suffix xar adds (``_start.png``) can be another id's file.
+FILE_NAME = {"pattern": rf"(?!{WINDOWS_DEVICES}\Z)[A-Za-z0-9][A-Za-z0-9_-]{{0,63}}",
              "pattern_text": "letters, digits, _ and - (not first), at most 64 characters, "
-                             "as it names files"}
+                             "not a Windows device name (CON, PRN, AUX, NUL, COM0-9, LPT0-9), "
+                             "as it names files",
+             "reserved": WINDOWS_DEVICES}
 
 
 @dataclass(frozen=True)
@@ -98,17 +106,32 @@ def convert(value: Any, hint: Any, where: str, source: str) -> Any:
         return value
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            fail("an integer")
+            fail("an integer" + _number_hint(value, integer=True))
         return value
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            fail("a finite number")
+            fail("a finite number" + _number_hint(value, integer=False))
         return float(value)
     if hint is str:
         if not isinstance(value, str):
             fail("a string")
         return value
     raise TypeError(f"manifest field type {hint!r} is not supported")  # a bug here, not input
+
+
+#: a number in e-notation, which YAML 1.1 reads as a float only with a dot and a signed exponent
+_E_NUMBER = re.compile(r"[-+]?[0-9][0-9_]*(\.[0-9_]*)?[eE][-+]?[0-9]+")
+
+
+def _number_hint(value: Any, integer: bool) -> str:
+    """What to write instead of a number YAML did not read as one: ``1e11`` is a text to
+    YAML 1.1 (its floats need a dot and a signed exponent), ``1.0e+11`` is a float."""
+    if isinstance(value, str) and _E_NUMBER.fullmatch(value.strip()):
+        instead = "in digits" if integer else "with a dot and a signed exponent, e.g. 1.0e-3"
+        return f" (YAML reads {shown(value)} as a text; write the number {instead})"
+    if integer and isinstance(value, float) and value.is_integer() and abs(value) < 1e19:
+        return f" (write it in digits: {int(value)})"
+    return ""
 
 
 def _convert_section(data: dict, cls: type, where: str, source: str) -> Any:
@@ -144,6 +167,10 @@ def _check_bounds(value: Any, meta: typing.Mapping, where: str, source: str) -> 
     if "max_length" in meta and len(value) > meta["max_length"]:
         raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: at most "
                             f"{meta['max_length']} characters")
+    if "reserved" in meta and re.fullmatch(meta["reserved"], value):
+        raise ManifestError(f"{source}: {where}: got {shown(value)}, a name Windows keeps for "
+                            "a device (a file of that name, with any suffix, cannot be made "
+                            f"there); allowed: {meta['pattern_text']}")
     if "pattern" in meta and not re.fullmatch(meta["pattern"], value):
         raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: "
                             f"{meta['pattern_text']}")
@@ -154,7 +181,8 @@ def _check_bounds(value: Any, meta: typing.Mapping, where: str, source: str) -> 
     if (low is not None and value < low) or (high is not None and value > high):
         bounds = (f"from {low} to {high}" if low is not None and high is not None
                   else f"at least {low}" if low is not None else f"at most {high}")
-        raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: {bounds}")
+        why = f" ({meta['why']})" if "why" in meta else ""
+        raise ManifestError(f"{source}: {where}: got {shown(value)}; allowed: {bounds}{why}")
 
 
 def plain(value: Any) -> Any:
@@ -182,12 +210,40 @@ def unique_names(names: list[str], where: str, source: str) -> None:
                                 "must be unique, ignoring case, as it names files")
 
 
+# -- what a manifest may make a run allocate --------------------------------------------------
+#
+# A number that a run allocates memory in proportion to is bounded by what it allocates, so
+# that `xar validate` refuses what would end in a MemoryError later: in the field's metadata
+# (with a "why"), and, where fields multiply, by a check of their section (PPO's rollout
+# buffer: agents.ppo_config.check_training). The limits are far past the shipped manifests.
+
+#: the longest episode: its steps are kept, and the importance stage weighs each step of the
+#: horizon (MiniGrid's DoorKey-16x16 takes 2,560 steps)
+MAX_EPISODE_STEPS = 100_000
+EPISODE_STEPS = {"min": 1, "max": MAX_EPISODE_STEPS,
+                 "why": "every step of an episode is kept in memory"}
+#: the most episodes one evaluation runs: each keeps a return, and PPO's a generator (1 KB)
+EVAL_EPISODES = {"min": 1, "max": 100_000,
+                 "why": "an evaluation keeps every episode's return, and PPO's a random "
+                        "generator each"}
+
+
+def in_bytes(count: int) -> str:
+    """``count`` bytes in words: ``2 GiB``, ``7.3 TiB``, ``5,821 TiB``."""
+    value = float(count)
+    for unit in ("bytes", "KiB", "MiB", "GiB", "TiB"):
+        if value < 1024 or unit == "TiB":
+            break
+        value /= 1024
+    return f"{value:,.0f} {unit}" if value >= 100 or unit == "bytes" else f"{value:.3g} {unit}"
+
+
 # -- reading a manifest file, with limits -----------------------------------------------------
 
 MAX_BYTES = 256 * 1024     # the paper's six-scenario manifest is 3 KB
 MAX_DEPTH = 32             # the deepest manifest field is 6 levels down
 MAX_NODES = 20_000         # values after aliases are expanded
-MAX_INT_DIGITS = 18        # every integer setting fits in 64 bits
+MAX_INT_DIGITS = 19        # every integer setting fits in 64 bits: 2**63 - 1 has 19 digits
 
 
 def read_yaml(path: Path) -> Any:
@@ -199,10 +255,20 @@ def read_yaml(path: Path) -> Any:
         text = content.decode("utf-8")
     except UnicodeDecodeError:
         raise ManifestError(f"{path}: not a UTF-8 text file") from None
+    return parse_yaml_text(text, str(path))
+
+
+def parse_yaml_text(text: str, source: str) -> Any:
+    """The YAML document ``text`` (a manifest's, or one ``--set`` value), read as a manifest
+    is: within the limits above, and holding texts, numbers, true/false, null, lists and
+    mappings only. :class:`ManifestError` starting ``source:`` otherwise."""
+    if len(text) > MAX_BYTES:
+        raise ManifestError(f"{source}: {len(text):,} characters; allowed: at most "
+                            f"{MAX_BYTES:,}")
     try:
-        loader = _ManifestLoader(text, str(path))  # refuses control characters already
+        loader = _ManifestLoader(text, source)  # refuses control characters already
     except yaml.YAMLError as exc:
-        raise ManifestError(f"{path}: not valid YAML: {_one_line(exc)}") from None
+        raise ManifestError(f"{source}: not valid YAML: {_one_line(exc)}") from None
     try:
         node = loader.get_single_node()
         if node is None:
@@ -210,7 +276,7 @@ def read_yaml(path: Path) -> Any:
         _count_nodes(node, {}, set(), loader.source)
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
-        raise ManifestError(f"{path}: not valid YAML: {_one_line(exc)}") from None
+        raise ManifestError(f"{source}: not valid YAML: {_one_line(exc)}") from None
     finally:
         loader.dispose()
 
@@ -226,8 +292,8 @@ def _one_line(error: yaml.YAMLError) -> str:
 
 
 class _ManifestLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, with a depth limit while composing, and duplicate keys and huge
-    integers refused while constructing."""
+    """PyYAML's safe loader, with a depth limit while composing, and duplicate keys, huge
+    integers and values JSON has not (dates, sets, bytes) refused while constructing."""
 
     def __init__(self, text: str, source: str):
         super().__init__(text)
@@ -245,8 +311,8 @@ class _ManifestLoader(yaml.SafeLoader):
             self.depth -= 1
 
     def construct_object(self, node, deep=False):
-        # An explicit tag (`!!int x`, `!!set [1]`) or a date that is not one (`2001-13-45`)
-        # makes PyYAML's constructors raise what they meet; the line is what the user needs.
+        # An explicit tag (`!!int x`, `!!float [1]`) makes PyYAML's constructors raise what
+        # they meet; the line is what the user needs.
         try:
             return super().construct_object(node, deep)
         except (ValueError, TypeError, IndexError, KeyError, AttributeError) as exc:
@@ -278,8 +344,26 @@ class _ManifestLoader(yaml.SafeLoader):
                                 f"of {len(digits)} digits; allowed: at most {MAX_INT_DIGITS}")
         return super().construct_yaml_int(node)
 
+    def refuse_kind(self, node):
+        """No manifest field is a date, bytes, a set or pairs, and none would survive the
+        trip to results.json (JSON): refused by the line, saying what to write instead."""
+        kind, tag = _NOT_JSON[node.tag], node.tag.rsplit(":", 1)[-1]
+        if kind == "date":
+            instead = f" ({shown(node.value)}); quote it for a text"
+        else:
+            instead = f"; write the value without its tag (!!{tag})"
+        raise ManifestError(f"{self.source}: line {node.start_mark.line + 1}: a YAML {kind}"
+                            f"{instead}; allowed: texts, numbers, true/false, null, lists and "
+                            "mappings")
 
+
+#: the types PyYAML's safe loader builds that JSON has not, by tag
+_NOT_JSON = {"tag:yaml.org,2002:timestamp": "date", "tag:yaml.org,2002:binary": "binary value",
+             "tag:yaml.org,2002:set": "set", "tag:yaml.org,2002:omap": "ordered map",
+             "tag:yaml.org,2002:pairs": "list of pairs"}
 _ManifestLoader.add_constructor("tag:yaml.org,2002:int", _ManifestLoader.construct_yaml_int)
+for _tag in _NOT_JSON:
+    _ManifestLoader.add_constructor(_tag, _ManifestLoader.refuse_kind)
 
 
 def _count_nodes(node, counted: dict, open_nodes: set, source: str) -> int:

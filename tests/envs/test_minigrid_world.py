@@ -1,4 +1,7 @@
+import ast
 import copy
+import sys
+from pathlib import Path
 
 import gymnasium as gym
 import networkx as nx
@@ -12,7 +15,12 @@ from xar_pipeline.envs.minigrid_world import (
     GONE,
     IN_BOX,
     MiniGridDynamics,
+    MiniGridTask,
     capture,
+    check_env_name,
+    layout_signatures,
+    make_env,
+    minigrid_ids,
     observation,
     restore,
     state_fields,
@@ -246,3 +254,59 @@ def test_fields_label_and_observation(doorkey):
     assert seen["image"].shape == (7, 7, 3) and seen["direction"] == held[2]
     # MiniGrid shows what the agent carries in its own cell, bottom middle of the view
     assert tuple(seen["image"][3, 6][:2]) == held[3:5]
+
+
+# --- issue 27, row 1: an env name is checked as text before gymnasium sees it --------------
+
+@pytest.fixture
+def probe_module(tmp_path, monkeypatch):
+    """A module on the path whose import writes a file: what gymnasium.make imports for a
+    ``module:EnvId`` name."""
+    flag = tmp_path / "imported"
+    (tmp_path / "xar_probe_make.py").write_text(f"open({str(flag)!r}, 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield flag
+    sys.modules.pop("xar_probe_make", None)
+
+
+def test_every_way_to_make_an_env_refuses_a_module_part_without_importing_it(probe_module):
+    name = "xar_probe_make:MiniGrid-Empty-5x5-v0"
+    makers = [lambda: make_env(name), lambda: MiniGridDynamics(name, seed=0),
+              lambda: MiniGridTask(name, []), lambda: layout_signatures(name, [0]),
+              lambda: check_env_name(name)]
+    for make in makers:
+        with pytest.raises(ManifestError, match=r"^env\.name: got 'xar_probe_make:MiniGrid-"
+                           r"Empty-5x5-v0'; allowed: a registered MiniGrid env id \(no module: "
+                           r"part, which gymnasium would import\); close: MiniGrid-Empty-5x5-v0"):
+            make()
+    assert not probe_module.exists() and "xar_probe_make" not in sys.modules
+
+
+def test_check_env_name_allows_minigrid_s_registered_ids_only():
+    ids = minigrid_ids()
+    assert DOORKEY in ids and "BabyAI-GoToRedBall-v0" in ids and "CartPole-v1" not in ids
+    assert all(":" not in env_id for env_id in ids)
+    assert check_env_name(DOORKEY) == DOORKEY
+    for name in (None, 7, ["MiniGrid-Empty-5x5-v0"]):
+        with pytest.raises(ManifestError, match=r"^env\.name: got "):
+            check_env_name(name)
+
+
+def test_gymnasium_makes_an_env_in_one_place_after_the_check():
+    """Every path from a manifest's env.name to an env is make_env: no other call of
+    gymnasium's make, make_vec or spec in the package (they import a `module:` name's
+    module), found as calls in the code, not in its texts."""
+    package = Path(__file__).resolve().parents[2] / "xar_pipeline"
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            func = getattr(node, "func", None) if isinstance(node, ast.Call) else None
+            if isinstance(func, ast.Attribute) and func.attr in ("make", "make_vec", "spec"):
+                owner = getattr(func.value, "id", getattr(func.value, "attr", ""))
+                if owner in ("gym", "gymnasium", "registration") or func.attr == "spec":
+                    found.append((path.relative_to(package).as_posix(), node.lineno))
+    assert [where for where, _ in found] == ["envs/minigrid_world.py"]
+    source = (package / "envs" / "minigrid_world.py").read_text(encoding="utf-8").splitlines()
+    line = found[0][1]
+    assert source[line - 1].strip() == "env = gym.make(name, **kwargs)"
+    assert "check_env_name(name)" in source[line - 3]  # just before it

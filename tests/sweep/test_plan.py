@@ -95,13 +95,42 @@ def test_parse_setting(text, parsed):
     ("a-b=1", r"--set: got 'a-b=1'"),
     ("a.b=1,,2", r"--set: an empty value in '1,,2'"),
     ("a.b=1,", r"--set: an empty value"),
-    ("a.b=[1,", r"--set a\.b: value '\[1,' is not a YAML value"),
-    ("a.b=: x", r"--set a\.b: value ': x' is not a YAML value"),
-    ("a.b={a: [}", r"--set a\.b: value '\{a: \[\}' is not a YAML value"),
+    ("a.b=[1,", r"--set a\.b: value '\[1,': not valid YAML: line 1, column 4"),
+    ("a.b=: x", r"--set a\.b: value ': x': not valid YAML"),
+    ("a.b={a: [}", r"--set a\.b: value '\{a: \[\}': not valid YAML"),
 ])
 def test_parse_setting_refuses(text, message):
     with pytest.raises(SweepError, match=message):
         parse_setting(text)
+
+
+def alias_bomb(levels: int) -> str:
+    """A list of ``levels`` anchors, each nine aliases of the one before: 9**levels values."""
+    anchors = ["&a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    anchors += [f"&a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, levels)]
+    return f"[{', '.join(anchors)}]"
+
+
+@pytest.mark.parametrize("text, message", [
+    # issue 27, row 8: 8 levels took 56 s and 409 MB through yaml.safe_load
+    ("training.net_arch=" + alias_bomb(8), r"^--set training\.net_arch: value '\[&a0 .*: line 1: "
+     r"this value expands to more than 20000 values \(through aliases\)"),
+    ("name=2001-12-14", r"^--set name: value '2001-12-14': line 1: a YAML date "
+     r"\('2001-12-14'\); quote it for a text"),  # was a TypeError naming the folder
+    ("name=!!binary aGVsbG8=", r"^--set name: .*: line 1: a YAML binary value; write the value "
+     r"without its tag \(!!binary\)"),
+    ("name=!!set {a: null}", r"^--set name: .*: line 1: a YAML set"),
+    ("training.n_steps=" + "1" * 5000, r"^--set training\.n_steps: value '1111.*\(5000 "
+     r"characters\): line 1: an integer of 5000 digits; allowed: at most 19$"),
+    ("a.b=" + "[" * 3000, r"^--set a\.b: value '\[\[\[.*: line 1: nested more than 32 levels deep"),
+    ("a.b={x: 1, x: 2}", r"^--set a\.b: value .*: line 1: key 'x' appears twice"),
+])
+def test_set_values_go_through_the_manifest_reader(text, message):
+    started = time.perf_counter()
+    with pytest.raises(SweepError, match=message) as refused:
+        parse_setting(text)
+    assert time.perf_counter() - started < 2.0
+    assert "\n" not in str(refused.value) and len(str(refused.value)) < 300
 
 
 # --- plan_sweep ------------------------------------------------------------------------------
@@ -166,7 +195,7 @@ def test_a_typo_in_a_field_names_it_and_suggests_the_field(tmp_path):
     ("training.ent_coef=abc", r"training\.ent_coef: got 'abc' \(str\); expected a finite number"),
     ("training.ent_coef=0.01,abc", r"training\.ent_coef: got 'abc'"),  # the second value too
     ("env.size=x", r"env\.size: got 'x' \(str\); expected an integer"),
-    ("env.size=99", r"env\.size: got 99; allowed: from 5 to 32"),
+    ("env.size=99", r"env\.size: got 99; allowed: from 5 to 16"),
     ("training.net_arch=[64,0]", r"training\.net_arch\[1\]: got 0"),
 ])
 def test_a_bad_value_names_the_field(tmp_path, setting, message):
@@ -262,6 +291,35 @@ def test_job_finished(tmp_path):
     assert not other.finished()
 
 
+def test_job_results_are_read_within_bounds(tmp_path, monkeypatch):
+    """results.json is read by _files.read_json (issue 27): a FIFO, a link out of the run
+    folder, a file over the bound or nested too deep is no finished run, at once."""
+    import os
+
+    from xar_pipeline.sweep import plan
+
+    manifest = write_tiny(tmp_path / "tiny.yaml")
+    (job,) = plan_sweep(manifest, [0], [], tmp_path / "out")
+    _write_results(job.folder, manifest=job.manifest, xar_version=__version__)
+    assert job.finished()
+    monkeypatch.setattr(plan, "RESULTS_LIMIT", 100)
+    assert not job.finished()                      # over the bound
+    monkeypatch.undo()
+    results = job.folder / "results.json"
+    results.write_text("[" * 40 + "]" * 40)
+    assert not job.finished()                      # nested deeper than JSON files xar writes
+    elsewhere = tmp_path / "elsewhere.json"
+    elsewhere.write_text(json.dumps({"manifest": job.manifest, "xar_version": __version__}))
+    results.unlink()
+    results.symlink_to(elsewhere)
+    assert not job.finished()                      # a link out of the run folder
+    results.unlink()
+    os.mkfifo(results)
+    started = time.perf_counter()
+    assert not job.finished()                      # a FIFO: no wait for a writer
+    assert time.perf_counter() - started < 2.0
+
+
 def test_job_finished_sees_a_manifest_edited_after_the_run(tmp_path):
     manifest = write_tiny(tmp_path / "tiny.yaml")
     (job,) = plan_sweep(manifest, [0], [], tmp_path / "out")
@@ -303,6 +361,9 @@ def _one_line_error(done: subprocess.CompletedProcess, message: str) -> None:
     (("{tiny}", "--set", "training.ent_cof=0.1"),
      "training.ent_cof: unknown key (did you mean 'ent_coef'?)"),
     (("{tiny}", "--set", "training.ent_coef=abc"), "training.ent_coef: got 'abc'"),
+    (("{tiny}", "--set", "name=2001-12-14"), "--set name: value '2001-12-14': line 1: a YAML "
+     "date"),
+    (("{tiny}", "--set", "training.net_arch=" + alias_bomb(8)), "expands to more than 20000"),
     (("{tiny}", "--aggregate", "{out}"), "--aggregate DIR rebuilds the figures of the runs DIR "
      "holds; give no manifest, --set or --out with it"),
     (("{missing}",), "missing.yaml"),

@@ -38,6 +38,7 @@ a restore moves those very objects instead of building new ones.
 from __future__ import annotations
 
 import copy
+import difflib
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -51,7 +52,7 @@ from minigrid.envs.babyai.core.roomgrid_level import RoomGridLevel
 from minigrid.minigrid_env import MiniGridEnv
 
 from xar_pipeline.envs.grid import DIRECTION_NAMES
-from xar_pipeline.errors import LayoutError, ManifestError, XarError
+from xar_pipeline.errors import LayoutError, ManifestError, XarError, shown
 from xar_pipeline.types import State
 
 Cell = tuple[int, int]
@@ -297,9 +298,37 @@ def state_label(env: gym.Env, state: State) -> str:
     return "; ".join([agent, ", ".join(parts)]) if parts else agent
 
 
+def minigrid_ids() -> list[str]:
+    """The ids of MiniGrid's own envs in gymnasium's registry (``import minigrid`` above
+    registered them), BabyAI's levels included."""
+    return [env_id for env_id, spec in gym.registry.items()
+            if isinstance(spec.entry_point, str) and spec.entry_point.startswith("minigrid.")]
+
+
+def check_env_name(name: Any) -> str:
+    """``name`` if it is the id of a MiniGrid env in gymnasium's registry, checked as text
+    before gymnasium sees it: ``gymnasium.make`` and ``gymnasium.spec`` import the module of
+    a ``module:EnvId`` name, so a manifest could otherwise import any installed module
+    (``antigravity:...`` opens a browser). A :class:`ManifestError` naming the close ids."""
+    if isinstance(name, str) and ":" not in name and name in minigrid_ids():
+        return name
+    if isinstance(name, str) and ":" not in name and name in gym.registry:
+        raise ManifestError(f"env.name: got {shown(name)}, which is not a MiniGrid env; "
+                            "allowed: a registered MiniGrid env id, e.g. "
+                            "MiniGrid-DoorKey-8x8-v0")
+    text = str(name)
+    close = difflib.get_close_matches(text.rpartition(":")[2], minigrid_ids(), n=3)
+    like = f"; close: {', '.join(close)}" if close else ", e.g. MiniGrid-DoorKey-8x8-v0"
+    module = (" (no module: part, which gymnasium would import)" if ":" in text else "")
+    raise ManifestError(f"env.name: got {shown(name, 80)}; allowed: a registered MiniGrid env "
+                        f"id{module}{like}")
+
+
 def make_env(name: str, **kwargs: Any) -> gym.Env:
     """``gymnasium.make(name, **kwargs)`` for a registered MiniGrid env, with the errors a
-    manifest's ``env.name`` and ``env.kwargs`` need."""
+    manifest's ``env.name`` and ``env.kwargs`` need; ``name`` goes through
+    :func:`check_env_name` first."""
+    check_env_name(name)
     try:
         env = gym.make(name, **kwargs)
     except gym.error.Error as error:

@@ -28,7 +28,9 @@ class ImportanceConfig:
     threshold: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
     background: int = field(default=32, metadata={"min": 1})
     baseline_depth: int = field(default=3, metadata={"min": 1})
-    monte_carlo_rollouts: int = field(default=100, metadata={"min": 0})
+    monte_carlo_rollouts: int = field(default=100, metadata={
+        "min": 0, "max": 1000, "why": "each rollout is a copy of the env, for every step of "
+        "the plan checked"})
 
 
 class SubjectiveView(Protocol):

@@ -21,12 +21,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-import yaml
-
+from xar_pipeline._files import read_json
 from xar_pipeline._version import __version__
-from xar_pipeline.config import read_yaml
+from xar_pipeline.config import parse_yaml_text, read_yaml
 from xar_pipeline.errors import ManifestError, XarError, shown
 from xar_pipeline.run.registry import parse_manifest
+from xar_pipeline.run.results import RESULTS_LIMIT
 
 MAX_JOBS = 10_000
 _SEEDS = re.compile(r"([0-9]{1,9})(?:-([0-9]{1,9}))?")
@@ -64,8 +64,10 @@ class Job:
     def results(self) -> dict | None:
         """The folder's ``results.json`` if it is this job's (same manifest, same xar)."""
         try:
-            results = json.loads((self.folder / "results.json").read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            results = read_json(self.folder / "results.json", RESULTS_LIMIT, SweepError,
+                                "results file", "the results.json a run wrote",
+                                inside=self.folder)
+        except SweepError:  # missing, cut short, or not a file: the job runs (again)
             return None
         ours = (isinstance(results, dict) and results.get("manifest") == self.manifest
                 and results.get("xar_version") == __version__)
@@ -97,8 +99,9 @@ def parse_seeds(text: str) -> list[int]:
 
 def parse_setting(text: str) -> tuple[str, list[Any]]:
     """``"training.ent_coef=0.01,0.03"`` -> ``("training.ent_coef", [0.01, 0.03])``; each
-    value is read as YAML reads it (``0.01`` a number, ``true`` a flag, ``[64, 64]`` a
-    list), so that it means what it would in the manifest."""
+    value is read by the manifest's own reader, with its limits (``0.01`` a number, ``true``
+    a flag, ``[64, 64]`` a list; no alias bomb, date or 5,000-digit number), so that it
+    means what it would in the manifest."""
     path, sep, values = str(text).partition("=")
     path = path.strip()
     if not sep or not _FIELD.fullmatch(path) or not values.strip():
@@ -107,9 +110,9 @@ def parse_setting(text: str) -> tuple[str, list[Any]]:
     parsed = []
     for value in _split_values(values):
         try:
-            parsed.append(yaml.safe_load(value))
-        except yaml.YAMLError:
-            raise SweepError(f"--set {path}: value {shown(value)} is not a YAML value") from None
+            parsed.append(parse_yaml_text(value, f"--set {path}: value {shown(value)}"))
+        except ManifestError as exc:
+            raise SweepError(str(exc)) from None
     return path, parsed
 
 

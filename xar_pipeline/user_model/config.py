@@ -10,8 +10,12 @@ from xar_pipeline.envs.keydoor import KeyDoorLayout
 
 @dataclass(frozen=True)
 class UserModelConfig:
-    dimensions: int = field(default=32, metadata={"min": 2})
-    wl_iterations: int = field(default=2, metadata={"min": 1})
+    dimensions: int = field(default=32, metadata={
+        "min": 2, "max": 1024, "why": "graph2vec keeps two vectors of this many floats for "
+        "every WL feature of every candidate's world model"})
+    wl_iterations: int = field(default=2, metadata={
+        "min": 1, "max": 16, "why": "each adds a WL feature for every state of every "
+        "candidate's world model"})
     epochs: int = field(default=100, metadata={"min": 1})
     # The agent's own model to move from. "ideal": its room's complete model, like the
     # candidates; "learned": its experience, whose gaps (unvisited states) set it apart from

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from xar_pipeline.agents.tabular import TabularConfig
-from xar_pipeline.config import ManifestBase
+from xar_pipeline.config import EPISODE_STEPS, EVAL_EPISODES, ManifestBase
 from xar_pipeline.envs.gridworld import ACTION_NAMES as GRID_ACTIONS
 from xar_pipeline.envs.gridworld import OFF_GRID_MODES, GridWorld
 from xar_pipeline.errors import ManifestError
@@ -32,7 +32,7 @@ class GridEnvConfig:
     walls: tuple[tuple[int, int], ...] = ()
     off_grid: str = field(default="fail", metadata={"choices": OFF_GRID_MODES})
     slip: float = field(default=0.2, metadata={"min": 0.0, "max": 1.0})  # the stochastic task's
-    max_steps: int = field(default=100, metadata={"min": 1})
+    max_steps: int = field(default=100, metadata=EPISODE_STEPS)
     rewards: GridRewardsConfig = GridRewardsConfig()
 
     def world(self, task: str) -> GridWorld:
@@ -49,7 +49,7 @@ class GridAgentConfig(TabularConfig):
     algorithm: str = field(default="sarsa", metadata={"choices": ("q_learning", "sarsa")})
     temperature: float = field(default=0.2, metadata={"min": 1e-6})
     episodes: int = field(default=2000, metadata={"min": 1})
-    eval_episodes: int = field(default=500, metadata={"min": 1})
+    eval_episodes: int = field(default=500, metadata=EVAL_EPISODES)
 
 
 @dataclass(frozen=True)

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from xar_pipeline.agents.policy_file import PolicyConfig, read_policy
 from xar_pipeline.agents.ppo_config import TrainingConfig, check_training
-from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
+from xar_pipeline.config import (
+    EPISODE_STEPS,
+    FILE_NAME,
+    ManifestBase,
+    unique_names,
+)
 from xar_pipeline.envs.keydoor import (
     OBSERVATION_MODES,
     KeyDoorLayout,
@@ -16,7 +20,7 @@ from xar_pipeline.envs.keydoor import (
     keydoor_spaces,
 )
 from xar_pipeline.errors import ManifestError, QueryError
-from xar_pipeline.evaluation import EvaluationConfig
+from xar_pipeline.evaluation.config import EvaluationConfig, check_evaluation
 from xar_pipeline.importance import ImportanceConfig
 from xar_pipeline.user_model import (
     FAMILIES,
@@ -26,13 +30,23 @@ from xar_pipeline.user_model import (
 )
 
 
+#: the most rooms :func:`all_layouts` may try, checked before a run starts (two keys in a 9x9
+#: room, 9,065 placements, take about 40 s); the policy's weights are held to MAX_PARAMETERS
+MAX_PLACEMENTS = 20_000
+#: the largest room whose placements of one key are within the limit (16: 15,288 of them), so
+#: that env.size advertises no size that :func:`check` then refuses
+MAX_SIZE = max(size for size in range(5, 64) if count_placements(size, 1) <= MAX_PLACEMENTS)
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     id: str = field(default="keydoor", metadata={"choices": ("keydoor",)})
-    size: int = field(default=7, metadata={"min": 5, "max": 32})
+    size: int = field(default=7, metadata={
+        "min": 5, "max": MAX_SIZE, "why": f"a larger room has more than {MAX_PLACEMENTS:,} "
+        "key and door placements to enumerate"})
     observation: str = field(default="symbolic", metadata={"choices": OBSERVATION_MODES})
     n_keys: int = field(default=1, metadata={"min": 1, "max": 3})
-    max_steps: int | None = field(default=None, metadata={"min": 1})
+    max_steps: int | None = field(default=None, metadata=EPISODE_STEPS)
     holdout_fraction: float = field(default=0.2, metadata={"min": 0.01, "max": 0.9})
 
 
@@ -91,11 +105,6 @@ class Manifest(ManifestBase):
                 "to the ones it was trained on")
 
 
-#: the most rooms :func:`all_layouts` may try, checked before a run starts (two keys in a 9x9
-#: room, 9,065 placements, take about 40 s); the policy's weights are held to MAX_PARAMETERS
-MAX_PLACEMENTS = 20_000
-
-
 def check(manifest: Manifest, source: str) -> None:
     if not manifest.scenarios:
         raise ManifestError(f"{source}: scenarios: missing or empty; a key/door run explains "
@@ -133,7 +142,8 @@ def _check_sizes(manifest: Manifest, source: str) -> None:
                             f"{placements:,} key and door placements to enumerate; allowed: at "
                             f"most {MAX_PLACEMENTS:,} (a smaller size or fewer keys)")
     seen, actions = keydoor_spaces(env.size, env.observation)
-    check_training(manifest.training, int(np.prod(seen.shape)), int(actions.n), source)
+    check_training(manifest.training, seen, int(actions.n), source)
+    check_evaluation(manifest.evaluation, len(manifest.scenarios), source)
 
 
 def _check_user_queries(manifest: "Manifest", scenario: "ScenarioConfig", where: str) -> None:

@@ -5,20 +5,28 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
 from gymnasium import spaces
 
 from xar_pipeline.agents.policy_file import PolicyConfig, read_policy
 from xar_pipeline.agents.ppo_config import TrainingConfig, check_training
-from xar_pipeline.config import FILE_NAME, ManifestBase, unique_names
-from xar_pipeline.errors import LayoutError, ManifestError, QueryError
-from xar_pipeline.evaluation import EvaluationConfig
+from xar_pipeline.config import (
+    EPISODE_STEPS,
+    FILE_NAME,
+    ManifestBase,
+    unique_names,
+)
+from xar_pipeline.errors import LayoutError, ManifestError, QueryError, shown
+from xar_pipeline.evaluation.config import EvaluationConfig, check_evaluation
 from xar_pipeline.importance import ImportanceConfig
 from xar_pipeline.user_model import UserModelConfig
 
 #: the largest integer keyword argument an env may be given: MiniGrid's sizes and counts are
-#: small, and a grid is allocated before anything could check it
+#: small, and a grid is allocated before anything could check it; but for ``max_steps``,
+#: an episode's length (DoorKey-16x16 takes 2,560)
 MAX_KWARG = 64
+MAX_KWARG_STEPS = EPISODE_STEPS["max"]
+#: the layout signatures of every train and held-out seed, kept to tell new layouts apart
+MAX_SIGNATURE_BYTES = 2**30
 
 
 @dataclass(frozen=True)
@@ -111,26 +119,7 @@ def check(manifest: MiniGridManifest, source: str) -> None:
     from xar_pipeline.envs.minigrid_world import MiniGridDynamics
 
     env = manifest.env
-    if env.name.startswith("xar/"):
-        raise ManifestError(f"{source}: env.name: got {env.name!r}, one of xar's own envs; "
-                            "allowed: a MiniGrid env id (the key/door room is env.id: keydoor)")
-    fixed = {"render_mode": "xar renders headless itself", "agent_view_size":
-             "the study sees the paper's 7 x 7 view"}
-    for key, why in fixed.items():
-        if key in env.kwargs and not (key == "agent_view_size" and env.kwargs[key] == 7):
-            raise ManifestError(f"{source}: env.kwargs.{key}: got {env.kwargs[key]!r}; not "
-                                f"allowed: {why}")
-    steps = env.kwargs.get("max_steps", 1)
-    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
-        raise ManifestError(f"{source}: env.kwargs.max_steps: got {steps!r}; allowed: an "
-                            "integer of at least 1")
-    for key, value in env.kwargs.items():
-        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_KWARG:
-            raise ManifestError(f"{source}: env.kwargs.{key}: got {value}; allowed: at most "
-                                f"{MAX_KWARG} (MiniGrid's sizes and counts are small)")
-        if isinstance(value, str) and len(value) > 100:
-            raise ManifestError(f"{source}: env.kwargs.{key}: a string of {len(value)} "
-                                "characters; allowed: at most 100")
+    _check_env(env, source)
     if not manifest.scenarios:
         raise ManifestError(f"{source}: scenarios: missing or empty; a MiniGrid run explains at "
                             "least one scenario: - {id: s1, env_seed: 7}")
@@ -139,7 +128,8 @@ def check(manifest: MiniGridManifest, source: str) -> None:
         seen, actions = manifest.spaces()
     except ManifestError as exc:
         raise ManifestError(f"{source}: {exc}") from None
-    check_training(manifest.training, int(np.prod(seen.shape)), int(actions.n), source)
+    check_training(manifest.training, seen, int(actions.n), source)
+    check_evaluation(manifest.evaluation, len(manifest.scenarios), source)
     for i, scenario in enumerate(manifest.scenarios):
         try:
             room = MiniGridDynamics(env.name, scenario.env_seed, agent=scenario.agent,
@@ -148,10 +138,59 @@ def check(manifest: MiniGridManifest, source: str) -> None:
             raise ManifestError(f"{source}: scenarios[{i}].{exc}") from None
         except ManifestError as exc:
             raise ManifestError(f"{source}: {exc}") from None
+        if i == 0:
+            _check_signatures(env, room.env.unwrapped, source)
         if scenario.user_model is not None:
             _check_user_queries(manifest, scenario, room, f"{source}: scenarios[{i}].user_model")
     if manifest.policy is not None:
         read_policy(manifest, source)
+
+
+def _check_env(env: EnvConfig, source: str) -> None:
+    """``env.name`` a MiniGrid id (checked as text: no gymnasium call imports a module for
+    it), and ``env.kwargs`` within bounds, before any env is made of them."""
+    from xar_pipeline.envs.minigrid_world import check_env_name
+
+    if env.name.startswith("xar/"):
+        raise ManifestError(f"{source}: env.name: got {env.name!r}, one of xar's own envs; "
+                            "allowed: a MiniGrid env id (the key/door room is env.id: keydoor)")
+    try:
+        check_env_name(env.name)
+    except ManifestError as exc:
+        raise ManifestError(f"{source}: {exc}") from None
+    fixed = {"render_mode": "xar renders headless itself", "agent_view_size":
+             "the study sees the paper's 7 x 7 view"}
+    for key, why in fixed.items():
+        if key in env.kwargs and not (key == "agent_view_size" and env.kwargs[key] == 7):
+            raise ManifestError(f"{source}: env.kwargs.{key}: got {env.kwargs[key]!r}; not "
+                                f"allowed: {why}")
+    steps = env.kwargs.get("max_steps", 1)
+    if not isinstance(steps, int) or isinstance(steps, bool) or not 1 <= steps <= MAX_KWARG_STEPS:
+        raise ManifestError(f"{source}: env.kwargs.max_steps: got {shown(steps)}; allowed: an "
+                            f"integer from 1 to {MAX_KWARG_STEPS} ({EPISODE_STEPS['why']})")
+    for key, value in env.kwargs.items():
+        if (isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_KWARG
+                and key != "max_steps"):
+            raise ManifestError(f"{source}: env.kwargs.{key}: got {value}; allowed: at most "
+                                f"{MAX_KWARG} (MiniGrid's sizes and counts are small, and its "
+                                "grid is made before it could be checked)")
+        if isinstance(value, str) and len(value) > 100:
+            raise ManifestError(f"{source}: env.kwargs.{key}: a string of {len(value)} "
+                                "characters; allowed: at most 100")
+
+
+def _check_signatures(env: EnvConfig, room, source: str) -> None:
+    """The run keeps each train and held-out seed's layout (its grid's encoding, 3 bytes a
+    cell) to tell new layouts from seen ones: bounded by what they take."""
+    each = 3 * room.width * room.height + 3 + 100  # and a set's and a dict's entry, about
+    seeds = env.train_seeds + env.held_out_seeds
+    if seeds * each > MAX_SIGNATURE_BYTES:
+        raise ManifestError(f"{source}: env.train_seeds: got {env.train_seeds:,}: with "
+                            f"held_out_seeds, {seeds:,} layouts of a {room.width} x "
+                            f"{room.height} grid, about {seeds * each / 2**30:.1f} GiB of "
+                            f"layout signatures; allowed: at most "
+                            f"{MAX_SIGNATURE_BYTES // each - env.held_out_seeds:,} train seeds "
+                            "for this grid (1 GiB in all)")
 
 
 def _check_user_queries(manifest: MiniGridManifest, scenario: ScenarioConfig, room,

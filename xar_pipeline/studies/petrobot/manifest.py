@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from xar_pipeline.agents.tabular import TabularConfig
-from xar_pipeline.config import ManifestBase, unique_names
+from xar_pipeline.config import EPISODE_STEPS, EVAL_EPISODES, ManifestBase, unique_names
 from xar_pipeline.envs.petrobot import SimulatedUser, Survival
 from xar_pipeline.errors import ManifestError
 
@@ -18,7 +18,7 @@ class SurvivalEnvConfig:
     play_drain: tuple[float, ...] = field(default=(0.1, 0.1, 0.8), metadata={"min": 0.0})
     charger_drain: tuple[float, ...] = field(default=(0.0, 0.5, 0.5), metadata={"min": 0.0})
     play_reward: float = field(default=100.0, metadata={"min": 0.0})
-    max_steps: int = field(default=1000, metadata={"min": 1})  # a robot that charges never dies
+    max_steps: int = field(default=1000, metadata=EPISODE_STEPS)  # one that charges never dies
 
     def mdp(self) -> Survival:
         return Survival(self.play_drain, self.charger_drain, self.play_reward)
@@ -31,7 +31,7 @@ class SurvivalAgentConfig(TabularConfig):
     episodes: int = field(default=2000, metadata={"min": 1})
     alpha_schedule: tuple[tuple[int, float], ...] = ((1000, 0.01),)  # (from episode, alpha)
     exploit_temperature: float = field(default=1.0, metadata={"min": 1e-6})  # after learning
-    eval_episodes: int = field(default=100, metadata={"min": 1})
+    eval_episodes: int = field(default=100, metadata=EVAL_EPISODES)
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,18 @@ class PreferenceManifest(ManifestBase):
 
 
 
+#: the user's time of all sessions together: every episode of a session keeps its length
+MAX_SESSION_MINUTES = 100_000
+
+
 def check_preferences(manifest: PreferenceManifest, source: str) -> None:
+    sessions = manifest.agent.learning_sessions + 1  # and the exploiting one
+    minutes = manifest.env.session_minutes * sessions
+    if minutes > MAX_SESSION_MINUTES:
+        raise ManifestError(f"{source}: env.session_minutes: got {manifest.env.session_minutes:g}"
+                            f", {sessions:,} sessions (agent.learning_sessions + 1) of it make "
+                            f"{minutes:,.0f} minutes; allowed: at most {MAX_SESSION_MINUTES:,} "
+                            "minutes in all (every episode's length is kept)")
     if not manifest.users:
         raise ManifestError(f"{source}: users: got []; allowed: at least one user")
     unique_names([u.name for u in manifest.users], "users[{}].name", source)
