@@ -6,7 +6,6 @@ as is, without a traceback.
 
 from __future__ import annotations
 
-import re
 import reprlib
 
 
@@ -28,16 +27,16 @@ def shown(value: object, limit: int = 40) -> str:
     return f"{text[:limit]}...{size}"
 
 
-#: the characters a terminal may act on: C0 controls (newline included: an error is one
-#: line), DEL and the C1 controls, of which ESC and CSI start escape sequences
-_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
-
-
-def printable(text: str) -> str:
-    """``text`` (a cell of a user's file, an error message quoting one) with every control
-    character written as an escape (``\\x1b``), so printing it cannot move the cursor, clear
-    the screen or retitle the terminal."""
-    return _CONTROL.sub(lambda found: f"\\x{ord(found[0]):02x}", text)
+def printable(text: object) -> str:
+    """``text`` (a cell of a user's file, an error message quoting one) with every character
+    Python calls unprintable written as an escape (``\\x1b``, ``\\u202e``): the controls a
+    terminal acts on (ESC and CSI start escape sequences; a newline would break the one line),
+    the bidi overrides that reorder what is shown, line separators and unassigned code points.
+    Printing it cannot move the cursor, clear the screen or disguise the text."""
+    text = str(text)
+    if text.isprintable():  # the usual case, at C speed
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def clipped(text: str, limit: int = 200) -> str:

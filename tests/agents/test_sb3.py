@@ -4,6 +4,7 @@ import base64
 import io
 import json
 import pickle
+import time
 import zipfile
 
 import gymnasium as gym
@@ -249,7 +250,10 @@ def test_an_env_named_in_the_file_is_never_made(saved, tmp_path, monkeypatch, al
     ({"net_arch": [64, 64], "features_extractor_kwargs": {"features_dim": 10**6}},
      r"policy_kwargs describe a net of more than 20,000,000"),
     ({"net_arch": [64], "squash_output": True}, r"policy_kwargs.squash_output is not a setting"),
-    ({"net_arch": "wide"}, r"net_arch 'wide' .* is not a list of layer widths"),
+    ({"net_arch": "wide"}, r"net_arch 'wide' is not a list of layer widths"),
+    # few weights, but 368 s and 4.2 GB to build: refused by its depth
+    ({"net_arch": [1] * 300_000}, r"net_arch has 300,000 layers; allowed: at most 64"),
+    ({"net_arch": {"pi": [64], "qf": [64]}}, r"names other nets than pi and vf"),
 ])
 @pytest.mark.slow
 def test_a_net_the_file_describes_is_bounded_before_it_is_built(saved, tmp_path, kwargs,
@@ -261,3 +265,46 @@ def test_a_net_the_file_describes_is_bounded_before_it_is_built(saved, tmp_path,
 
     with pytest.raises(ValueError, match=message):
         loaded(rewritten(saved["ppo"][1], tmp_path / "n.zip", describe), "ppo")
+
+
+@pytest.mark.slow
+def test_a_deep_net_is_refused_before_a_layer_is_built(saved, tmp_path):
+    """net_arch [1] * 300,000 fit the weight bound and took 368 s and 4.2 GB to build."""
+    def deep(data):
+        data["policy_kwargs"] = {"net_arch": [1] * 300_000}
+
+    path = rewritten(saved["ppo"][1], tmp_path / "deep.zip", deep)
+    started = time.perf_counter()
+    with pytest.raises(ValueError, match=r"^policy_kwargs: net_arch has 300,000 layers"):
+        loaded(path, "ppo")
+    assert time.perf_counter() - started < 2
+
+
+def with_weights(path, target, change):
+    """A copy of the zip at ``path`` whose policy.pth went through ``change(state_dict)``."""
+    with zipfile.ZipFile(path) as source, zipfile.ZipFile(target, "w") as copy:
+        for item in source.infolist():
+            content = source.read(item.filename)
+            if item.filename == "policy.pth":
+                weights = torch.load(io.BytesIO(content), weights_only=True)
+                change(weights)
+                buffer = io.BytesIO()
+                torch.save(weights, buffer)
+                content = buffer.getvalue()
+            copy.writestr(item, content)
+    return target
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf")])
+@pytest.mark.parametrize("algorithm", ["ppo", "dqn"])
+@pytest.mark.slow
+def test_weights_that_are_not_finite_are_refused(saved, tmp_path, bad, algorithm):
+    """Every action probability of such a net is NaN: the policy is refused when loaded."""
+    def spoil(weights):
+        name = next(key for key, value in weights.items() if value.is_floating_point())
+        weights[name].view(-1)[0] = bad
+
+    path = with_weights(saved[algorithm][1], tmp_path / "bad.zip", spoil)
+    with pytest.raises(ValueError, match=r"^its weights [\w.]+ hold NaN or infinity; allowed: "
+                                         r"finite weights$"):
+        loaded(path, algorithm)

@@ -1,6 +1,7 @@
 """`xar serve` (issue 17): its API's good questions by text and by the page's fields, every bad
-request a 4xx of one line, the run folder's files served and nothing outside it; the command
-itself on loopback, stopped by Ctrl-C."""
+request a 4xx of one line, the run folder's report, panels and world models served and
+nothing else of it, nor anything outside it (issue 27); the command itself on loopback,
+stopped by Ctrl-C."""
 
 import json
 import shutil
@@ -17,7 +18,14 @@ from fastapi.testclient import TestClient
 
 from tests.ask.conftest import GOOD_QUESTION, GOOD_STATE
 from xar_pipeline.ask import AskError, question_text
-from xar_pipeline.ask.server import MAX_BODY_BYTES, ServeError, bound_socket, create_app
+from xar_pipeline.ask.server import (
+    MAX_BODY_BYTES,
+    ServeError,
+    UnknownRun,
+    bound_socket,
+    create_app,
+    run_file,
+)
 
 
 @pytest.fixture(scope="module")
@@ -238,3 +246,99 @@ def test_a_tabular_run_is_asked_by_text(grid_run):
     answer = client.post("/api/ask", json={"question": "why not left at (0,0)?"}).json()
     assert answer["sentence"] and answer["state"] == "(0,0)" and "conditions" not in answer
     assert "ask it by text" in assert_refused(client.post("/api/ask", json=fields()))
+
+
+# -- what a run folder serves (issue 27, row 3) -------------------------------------------
+
+
+def run_folder(root):
+    """A run folder's files as a finished run and its users leave them (no asker needed)."""
+    for path, data in {"report.html": b"<html>report</html>", "panels/a_start.png": PNG,
+                       "panels/a/wmimp_1.png": PNG, "world_models/s5_ideal.graphml": b"<g/>",
+                       "ask/alice/1/wmimp_1.png": PNG, "ask/alice/session.json": b"{}",
+                       "ask/alice/.lock": b"", "policy.zip": b"PK", "experience.npz": b"PK",
+                       "results.json": b"{}", "training.json": b"{}", "xar-run.json": b"{}",
+                       ".xar-run.log": b"", "notes.txt": b"mine",
+                       "innerstudy/admin_token": b"secret-token-of-a-study",
+                       "innerstudy/schedule.csv": b"participant,code", "innerstudy/study.json":
+                       b"{}", "innerstudy/answers.sqlite": b"SQLite",
+                       "innerstudy/images/a/situation.png": PNG,
+                       "panels/.a_start.0123456789ab.png": PNG}.items():
+        (root / path).parent.mkdir(parents=True, exist_ok=True)
+        (root / path).write_bytes(data)
+    return root.resolve()
+
+
+PNG = b"\x89PNG\r\n\x1a\n"
+SERVED = ["report.html", "panels/a_start.png", "panels/a/wmimp_1.png",
+          "world_models/s5_ideal.graphml", "ask/alice/1/wmimp_1.png"]
+NOT_SERVED = ["policy.zip", "experience.npz", "results.json", "training.json", "xar-run.json",
+              ".xar-run.log", "notes.txt", "ask/alice/session.json", "ask/alice/.lock",
+              "ask/default/session.json", "innerstudy/admin_token", "innerstudy/schedule.csv",
+              "innerstudy/study.json", "innerstudy/answers.sqlite",
+              "innerstudy/images/a/situation.png", "panels/.a_start.0123456789ab.png",
+              "panels/a", "panels/", "panels/../policy.zip", "panels/a/../../policy.zip",
+              "ask/../policy.zip", "ask/alice/x/wmimp_1.png", "ask/../x/1/a.png", "",
+              "/etc/hostname", "report.html/", "REPORT.HTML", "panels/a_start.png.zip",
+              "panels/a\x00.png", "report.html\x00"]
+
+
+@pytest.mark.parametrize("path", SERVED)
+def test_a_run_serves_its_report_panels_and_world_models(tmp_path, path):
+    folder = run_folder(tmp_path / "tiny")
+    assert run_file(folder, "tiny", path) == folder / path
+
+
+@pytest.mark.parametrize("path", NOT_SERVED)
+def test_a_run_serves_nothing_else(tmp_path, path):
+    folder = run_folder(tmp_path / "tiny")
+    with pytest.raises(UnknownRun, match="not served; a run serves report.html"):
+        run_file(folder, "tiny", path)
+
+
+def test_a_link_to_a_file_not_served_is_not_served(tmp_path):
+    folder = run_folder(tmp_path / "tiny")
+    (folder / "panels" / "policy.png").symlink_to(folder / "policy.zip")
+    (folder / "panels" / "inner.png").symlink_to(folder / "innerstudy" / "admin_token")
+    (folder / "panels" / "out.png").symlink_to("/etc/hostname")
+    (folder / "panels" / "fine.png").symlink_to(folder / "panels" / "a_start.png")
+    for name in ("policy.png", "inner.png", "out.png"):
+        with pytest.raises(UnknownRun):
+            run_file(folder, "tiny", f"panels/{name}")
+    assert run_file(folder, "tiny", "panels/fine.png") == folder / "panels" / "a_start.png"
+
+
+def test_a_served_run_answers_its_files_and_nothing_else(client, served_run):
+    """The issue's own: a study inside the run, and the run's own secrets, were all a 200."""
+    study = served_run / "innerstudy"
+    study.mkdir(exist_ok=True)
+    for name in ("admin_token", "schedule.csv", "answers.sqlite", "study.json"):
+        (study / name).write_text("secret of the study")
+    name = served_run.name
+    for path in ("policy.zip", "experience.npz", "ask/default/session.json",
+                 "innerstudy/admin_token", "innerstudy/schedule.csv",
+                 "innerstudy/answers.sqlite", "results.json"):
+        reply = client.get(f"/runs/{name}/{path}")
+        assert reply.status_code == 404 and "secret" not in reply.text, path
+        assert "not served" in assert_refused(reply)
+        assert reply.headers["cache-control"] == "no-store"
+    report = client.get(f"/runs/{name}/report.html")
+    assert report.status_code == 200 and report.headers["cache-control"] == "no-store"
+    panel = next((served_run / "panels").rglob("*.png")).relative_to(served_run)
+    image = client.get(f"/runs/{name}/{panel}")
+    assert image.status_code == 200 and image.headers["content-type"] == "image/png"
+    assert image.content == (served_run / panel).read_bytes()
+    graph = next((served_run / "world_models").glob("*.graphml")).relative_to(served_run)
+    assert client.get(f"/runs/{name}/{graph}").content == (served_run / graph).read_bytes()
+
+
+def test_the_page_reads_a_session_through_the_api(client, served_run):
+    client.post("/api/ask", json={"question": GOOD_QUESTION, "session": "listed"})
+    reply = client.get("/api/session", params={"session": "listed"})
+    assert reply.status_code == 200 and reply.headers["cache-control"] == "no-store"
+    assert reply.json() == {"run": served_run.name, "session": "listed", "questions": [
+        {"text": GOOD_QUESTION, "scenario": "a"}]}
+    assert client.get("/api/session", params={"session": "never"}).json()["questions"] == []
+    assert "session" in assert_refused(client.get("/api/session", params={"session": "../x"}),
+                                       400)
+    assert client.get(f"/runs/{served_run.name}/ask/listed/session.json").status_code == 404

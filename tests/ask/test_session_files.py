@@ -16,7 +16,7 @@ from xar_pipeline.ask.scenario import (
     SESSION_LIMIT,
     ScenarioAsker,
     _one_at_a_time,
-    _read_session,
+    read_session,
 )
 from xar_pipeline.ask.tabular import _scenario_tables
 from xar_pipeline.errors import LinkError, XarError
@@ -50,7 +50,7 @@ def test_a_session_is_locked_and_written_in_the_run(run):
     with _one_at_a_time(run, "s"):
         write_json(run / "ask" / "s" / "session.json", {"questions": []})
     assert files_under(run) == ["ask", "ask/s", "ask/s/.lock", "ask/s/session.json"]
-    assert _read_session(run, run / "ask" / "s" / "session.json") == []
+    assert read_session(run, run / "ask" / "s" / "session.json") == []
 
 
 def test_a_lock_that_links_outside_is_refused_and_the_file_kept(run):
@@ -101,7 +101,7 @@ def test_a_session_file_that_links_outside_is_neither_read_nor_written(run):
     path.parent.mkdir(parents=True)
     path.symlink_to(outside)
     with pytest.raises(AskError, match="session.json: leads out of") as raised:
-        _read_session(run, path)
+        read_session(run, path)
     one_line(raised)
     with _one_at_a_time(run, "s"):  # written anew, the link replaced, not written through
         write_json(path, {"questions": []})
@@ -113,7 +113,7 @@ def test_a_session_fifo_is_refused_without_waiting(run):
     path.parent.mkdir(parents=True)
     os.mkfifo(path)
     done = []
-    reader = threading.Thread(target=lambda: done.append(_raises(_read_session, run, path)),
+    reader = threading.Thread(target=lambda: done.append(_raises(read_session, run, path)),
                               daemon=True)
     reader.start()
     reader.join(5)
@@ -139,7 +139,7 @@ def test_a_damaged_session_file_is_one_line_saying_to_delete_it(run, content, sa
     path.parent.mkdir(parents=True)
     path.write_text(content)
     with pytest.raises(AskError, match=f"session.json: {says}.*delete it") as raised:
-        _read_session(run, path)
+        read_session(run, path)
     one_line(raised)
 
 
@@ -149,7 +149,7 @@ def test_a_session_file_over_the_bound_is_refused_unread(run):
     with open(path, "wb") as sparse:
         sparse.truncate(SESSION_LIMIT + 2 * 2**20)
     with pytest.raises(AskError, match="session.json: over 8,388,608 bytes"):
-        _read_session(run, path)
+        read_session(run, path)
 
 
 # -- the results a key/door run folder holds ---------------------------------------------

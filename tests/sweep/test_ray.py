@@ -170,16 +170,21 @@ def test_aggregate_rebuilds_the_sweep_json(first_sweep):
 def test_an_address_without_a_token_is_a_one_line_error(tiny, tmp_path):
     """``RAY_AUTH_MODE=token`` with no token to send (another HOME than the cluster's): Ray
     refuses before it connects (its AuthenticationError, no cluster needed); xar says so in
-    one line, exit 2, no traceback."""
+    one line, exit 2, no traceback. Something listens at the address: xar reaches it before
+    Ray is started (tests/sweep/test_sweep_bounds.py), and Ray is what refuses here."""
     (tmp_path / "home").mkdir()
     env = {k: v for k, v in ray_env(RAY_AUTH_MODE="token", HOME=str(tmp_path / "home")).items()
            if k not in ("RAY_AUTH_TOKEN", "RAY_AUTH_TOKEN_PATH")}
-    done = xar("sweep", tiny, "--seeds", 9, "--address", "127.0.0.1:1", "--out",
-               tmp_path / "out", env=env, timeout=120)
+    with socket.socket() as listening:
+        listening.bind(("127.0.0.1", 0))
+        listening.listen()
+        address = f"127.0.0.1:{listening.getsockname()[1]}"
+        done = xar("sweep", tiny, "--seeds", 9, "--address", address, "--out",
+                   tmp_path / "out", env=env, timeout=120)
     assert done.returncode == 2, done.stderr
     assert "Traceback" not in done.stderr, done.stderr
     error = done.stderr.splitlines()[-1]
-    assert error.startswith("xar: error: --address 127.0.0.1:1: "), done.stderr
+    assert error.startswith(f"xar: error: --address '{address}': cannot join"), done.stderr
     assert "token" in error
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from xar_pipeline.ask.server import create_app, running
+from xar_pipeline.user_study.server import admin_login_path
 from xar_pipeline.evaluation.analyze import analyze_answers, read_answers
 from xar_pipeline.user_study.prepare import prepare_study
 
@@ -246,7 +247,8 @@ def test_six_participants_then_export_and_analyze(browser, tiny_run, tmp_path):
     people = list(dict.fromkeys(r["participant"] for r in rows))
     assert len(people) == PARTICIPANTS
     chosen, wanted = {}, {}
-    with running(create_app([folder])) as url:
+    app = create_app([folder])
+    with running(app) as url:
         base = f"{url}/studies/{folder.name}"
         for i, person in enumerate(people):
             visits = [r for r in rows if r["participant"] == person]
@@ -257,8 +259,9 @@ def test_six_participants_then_export_and_analyze(browser, tiny_run, tmp_path):
             assert_no_errors(tab)
             tab.close()
         admin = Participant(browser, base, "")
-        token = (folder / "admin_token").read_text(encoding="utf-8").strip()
-        assert admin.page.goto(f"{base}/admin?token={token}").status == 200
+        # the one-time link xar serve prints: its cookie (SameSite=Strict) carries the redirect
+        assert admin.page.goto(url + admin_login_path(app, folder.name)).status == 200
+        assert admin.page.url == f"{base}/admin"  # the address holds no secret
         assert f"{PARTICIPANTS} participants: {PARTICIPANTS} finished" in admin.page.inner_text(
             "main")
         assert_no_errors(admin)

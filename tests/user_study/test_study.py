@@ -362,7 +362,8 @@ def test_the_admin_page_needs_the_token(client, study):
         assert codes(study)["p001"] not in reply.text
     answer_all(client, study, codes(study)["p001"], q1=true_map(study))
     answer_page(client, study, codes(study)["p002"], q1="dont_know")
-    for reply in (client.get(admin, params={"token": token}),
+    assert client.get(admin, params={"token": token}).status_code == 403  # never in a URL
+    for reply in (client.get(admin, headers={"x-xar-admin-token": token}),
                   client.get(admin, headers={"authorization": f"Bearer {token}"})):
         assert reply.status_code == 200
         assert "6 participants: 1 finished, 1 under way, 4 not started" in reply.text

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from xar_pipeline._files import MAX_JSON_DEPTH, json_depth, read_bounded
 from xar_pipeline.errors import clipped, shown
 
 #: the algorithms a policy may come from: name -> SB3's class name
@@ -43,6 +44,16 @@ POLICY_CLASSES = {
 MAX_FILE_BYTES = 512 * 1024**2
 MAX_UNPACKED_BYTES = 1024**3
 MAX_DATA_BYTES = 4 * 1024**2
+#: an SB3 zip has six members (data, policy.pth, policy.optimizer.pth, pytorch_variables.pth,
+#: _stable_baselines3_version, system_info.txt); 1.6 million took 31 s and 1 GB to list
+MAX_MEMBERS = 16
+#: the most bytes a zip's directory may give each member it lists (SB3's need about 100)
+_DIRECTORY_BYTES_PER_MEMBER = 1024
+#: the most hidden layers each net a zip describes may have (SB3's default has 2): 300,000
+#: layers of width 1 are few weights, yet took 368 s and 4.2 GB to build
+MAX_LAYERS = 64
+#: deflate unpacks at most 1032 bytes of each byte it reads
+_DEFLATE_RATIO = 1032
 
 
 class AlgorithmMismatch(ValueError):
@@ -135,6 +146,79 @@ def _bounds(values: tuple[float, ...] | None) -> str:
     return f"{low:g}" if low == high else f"{low:g}~{high:g}"
 
 
+def open_zip(content: bytes, max_members: int, max_unpacked: int) -> zipfile.ZipFile:
+    """The zip archive ``content``, counted before anything is unpacked: its directory's size
+    before :mod:`zipfile` lists it, then every entry (a name given twice counts twice, and
+    is refused): at most ``max_members``, each stored or deflated, declaring at most
+    ``max_unpacked`` bytes in all and no more than its packed bytes can hold. A
+    :class:`zipfile.BadZipFile` for what is no zip, a ValueError saying what is wrong."""
+    # the record ZipFile itself reads (zip64's where there is one); None: no zip at all
+    record = zipfile._EndRecData(io.BytesIO(content))
+    if not record:
+        raise zipfile.BadZipFile("File is not a zip file")
+    listed, size = record[zipfile._ECD_ENTRIES_TOTAL], record[zipfile._ECD_SIZE]
+    most = max_members * _DIRECTORY_BYTES_PER_MEMBER
+    if listed > max_members or size > most:
+        raise ValueError(f"its directory lists {listed:,} members in {size:,} bytes; "
+                         f"allowed: at most {max_members} members in {most:,} bytes")
+    archive = zipfile.ZipFile(io.BytesIO(content))
+    try:
+        _check_members(archive.infolist(), max_members, max_unpacked)
+    except ValueError:
+        archive.close()
+        raise
+    return archive
+
+
+def _check_members(infos: list[zipfile.ZipInfo], max_members: int, max_unpacked: int
+                   ) -> None:
+    """A ValueError unless the entries are few, named once each and of bounded size."""
+    if len(infos) > max_members:
+        raise ValueError(f"it has {len(infos):,} members; allowed: at most {max_members}")
+    names = [info.filename for info in infos]
+    twice = next((name for name in names if names.count(name) > 1), None)
+    if twice is not None:
+        raise ValueError(f"it has two members named {shown(twice)}; allowed: each name once")
+    for info in infos:
+        if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+            raise ValueError(f"its member {shown(info.filename)} is packed by method "
+                             f"{info.compress_type}; allowed: stored or deflated")
+        ratio = 1 if info.compress_type == zipfile.ZIP_STORED else _DEFLATE_RATIO
+        if info.file_size > info.compress_size * ratio + 1024:
+            raise ValueError(f"its member {shown(info.filename)} declares {info.file_size:,} "
+                             f"bytes, more than its {info.compress_size:,} packed bytes hold")
+    unpacked = sum(info.file_size for info in infos)
+    if unpacked > max_unpacked:
+        raise ValueError(f"it unpacks to {unpacked:,} bytes; allowed: at most "
+                         f"{max_unpacked:,}")
+
+
+def read_member(archive: zipfile.ZipFile, info: zipfile.ZipInfo) -> bytes:
+    """The bytes of ``archive``'s member ``info``, no more read than it declares and one; a
+    ValueError if it holds other than it declares (a declared size is never trusted)."""
+    with archive.open(info) as member:
+        data = member.read(info.file_size + 1)
+    if len(data) != info.file_size:
+        raise ValueError(f"its member {shown(info.filename)} holds {len(data):,} bytes, not "
+                         f"the {info.file_size:,} it declares")
+    return data
+
+
+def _settings(raw: bytes) -> dict:
+    """A zip's ``data`` entry as JSON: an object, nested at most :data:`MAX_JSON_DEPTH`."""
+    try:
+        data = json.loads(raw)
+    except RecursionError:
+        raise ValueError(f"its 'data' entry nests deeper than {MAX_JSON_DEPTH}") from None
+    except ValueError as exc:  # not UTF-8, or not JSON
+        raise ValueError(f"its 'data' entry is not JSON ({reason(exc)})") from None
+    if not isinstance(data, dict):
+        raise ValueError("its 'data' entry is not a JSON object")
+    if json_depth(data) > MAX_JSON_DEPTH:
+        raise ValueError(f"its 'data' entry nests deeper than {MAX_JSON_DEPTH}")
+    return data
+
+
 @dataclass(frozen=True)
 class PolicyZip:
     """An SB3 zip read into memory once (loading and hashing then see the same bytes), with its
@@ -147,39 +231,49 @@ class PolicyZip:
     def read(cls, path: str | Path) -> "PolicyZip":
         """The zip at ``path``; a ValueError saying why it is not an SB3 model's zip."""
         path = Path(path)
-        if not path.is_file():
-            raise ValueError("no such file" if not path.exists() else "not a file")
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise ValueError(f"{path.stat().st_size:,} bytes; a policy zip may have at most "
-                             f"{MAX_FILE_BYTES:,}")
-        return cls.parse(path.read_bytes())
+        try:
+            content = read_bounded(path, MAX_FILE_BYTES, ValueError, "file", "a policy zip")
+        except ValueError as exc:  # the caller names the file: the reason alone
+            raise ValueError(str(exc).removeprefix(f"{path}: ")) from None
+        return cls.parse(content)
 
     @classmethod
     def parse(cls, content: bytes) -> "PolicyZip":
         try:
-            with zipfile.ZipFile(io.BytesIO(content)) as archive:
-                infos = {info.filename: info for info in archive.infolist()}
-                if "data" not in infos:
+            with open_zip(content, MAX_MEMBERS, MAX_UNPACKED_BYTES) as archive:
+                if "data" not in archive.namelist():
                     raise ValueError("no 'data' entry, so not a model saved by SB3's save")
-                if sum(info.file_size for info in infos.values()) > MAX_UNPACKED_BYTES:
-                    raise ValueError(f"unpacks to more than {MAX_UNPACKED_BYTES:,} bytes")
-                if infos["data"].file_size > MAX_DATA_BYTES:
+                info = archive.getinfo("data")
+                if info.file_size > MAX_DATA_BYTES:
                     raise ValueError(f"its 'data' entry is over {MAX_DATA_BYTES:,} bytes")
-                raw = archive.read("data")
-        except zipfile.BadZipFile:
+                raw = read_member(archive, info)
+        except zipfile.BadZipFile as exc:
+            if str(exc) != "File is not a zip file":  # a damaged one: zipfile says how
+                raise ValueError(reason(exc)) from None
             raise ValueError("not a zip file (SB3's model.save writes one)") from None
         except ValueError:
             raise
-        # A damaged entry fails in zipfile or zlib in their own ways (CRC, compression, ...).
+        # A damaged entry fails in zipfile or zlib in their own ways (compression, ...).
         except Exception as exc:  # noqa: BLE001
             raise ValueError(reason(exc)) from None
+        return cls(content, _settings(raw))
+
+    def repacked(self) -> bytes:
+        """The zip's members, each read within the size it declares, as a new zip that stores
+        them unpacked: what SB3's ``load`` reads, so that it unpacks no more than
+        :func:`open_zip` counted (it reads a member whole, and a deflated one that declares
+        little can unpack to gigabytes in one go)."""
+        packed = io.BytesIO()
         try:
-            data = json.loads(raw)
-        except ValueError as exc:  # not UTF-8, or not JSON
-            raise ValueError(f"its 'data' entry is not JSON ({reason(exc)})") from None
-        if not isinstance(data, dict):
-            raise ValueError("its 'data' entry is not a JSON object")
-        return cls(content, data)
+            with open_zip(self.content, MAX_MEMBERS, MAX_UNPACKED_BYTES) as archive, \
+                    zipfile.ZipFile(packed, "w", zipfile.ZIP_STORED) as copy:
+                for info in archive.infolist():
+                    copy.writestr(info.filename, read_member(archive, info))
+        except ValueError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - as in parse: zipfile's and zlib's own
+            raise ValueError(reason(exc)) from None
+        return packed.getvalue()
 
     @property
     def observation_space(self) -> SpaceInfo | None:
@@ -274,15 +368,24 @@ def _channels_first(space: Any) -> spaces.Box | None:
 
 def load_sb3(policy: PolicyZip, algorithm: str, observation_space: Any, action_space: Any
              ) -> "SB3Agent":
-    """The model in ``policy`` as an agent, loaded by SB3's ``load`` with every pickled entry
-    replaced (nothing in the file is unpickled). Raises what :func:`check_policy_zip` does,
-    and a ValueError saying why SB3 could not load it (weights that do not fit the spaces
-    among them)."""
+    """The model in ``policy`` as an agent (:func:`load_model`)."""
+    model = load_model(policy, algorithm, observation_space, action_space)
+    agent_class = QNetworkAgent if algorithm == "dqn" else ActorCriticAgent
+    return agent_class(model)
+
+
+def load_model(policy: PolicyZip, algorithm: str, observation_space: Any, action_space: Any):
+    """The SB3 model in ``policy``, loaded by SB3's ``load`` from its members as they were
+    counted (:meth:`PolicyZip.repacked`), with every pickled entry replaced (nothing in the
+    file is unpickled). Raises what :func:`check_policy_zip` does, and a ValueError saying
+    why SB3 could not load it (weights that do not fit the spaces among them) or why its
+    weights cannot act (NaN or infinity)."""
     check_policy_zip(policy, algorithm, observation_space, action_space)
     custom = custom_objects(policy.data, algorithm, observation_space, action_space)
     cls = _algorithm_class(algorithm)
+    members = policy.repacked()
     try:
-        model = cls.load(io.BytesIO(policy.content), device="cpu", custom_objects=custom)
+        model = cls.load(io.BytesIO(members), device="cpu", custom_objects=custom)
     # A file from elsewhere fails deep in zipfile, torch or SB3, each in its own way
     # (RuntimeError for weights of another shape, KeyError, AssertionError, ...).
     except Exception as exc:  # noqa: BLE001
@@ -293,8 +396,19 @@ def load_sb3(policy: PolicyZip, algorithm: str, observation_space: Any, action_s
                                 f"{SpaceInfo.of(observation_space)} "
                                 f"({clipped(misfit[0], 160)})") from None
         raise ValueError(f"SB3 cannot load it as {ALGORITHMS[algorithm]} ({reason(exc)})") from None
-    agent_class = QNetworkAgent if algorithm == "dqn" else ActorCriticAgent
-    return agent_class(model)
+    _check_finite(model)
+    return model
+
+
+def _check_finite(model) -> None:
+    """A ValueError if a weight of the model's policy is NaN or infinite: its every action
+    probability would be NaN."""
+    import torch
+
+    for name, tensor in model.policy.state_dict().items():
+        if tensor.is_floating_point() and not bool(torch.isfinite(tensor).all()):
+            raise ValueError(f"its weights {name} hold NaN or infinity; allowed: finite "
+                             "weights")
 
 
 def custom_objects(data: dict, algorithm: str, observation_space: Any, action_space: Any
@@ -394,12 +508,9 @@ def _bounded_kwargs(kwargs: Any, algorithm: str, n_inputs: int) -> dict[str, Any
     extractor = kwargs.get("features_extractor_kwargs") or {}
     width = extractor.get("features_dim", n_inputs) if isinstance(extractor, dict) else None
     arch = kwargs.get("net_arch", [64, 64])
-    nets = list(arch.values()) if isinstance(arch, dict) else [arch, arch]
-    if not isinstance(width, int) or not all(
-            isinstance(net, list) and all(isinstance(n, int) and n > 0 for n in net)
-            for net in nets):
-        raise ValueError(f"policy_kwargs: net_arch {shown(arch)} or features_dim "
-                         f"{shown(width)} is not a list of layer widths and a width")
+    nets = _nets(arch)
+    if not isinstance(width, int) or isinstance(width, bool) or width < 1:
+        raise ValueError(f"policy_kwargs: features_dim {shown(width)} is not a layer width")
     weights = sum((a + 1) * b for net in nets for a, b in zip([width, *net], net))
     if width * n_inputs + weights > MAX_PARAMETERS:
         raise ValueError(f"policy_kwargs describe a net of more than {MAX_PARAMETERS:,} "
@@ -407,6 +518,27 @@ def _bounded_kwargs(kwargs: Any, algorithm: str, n_inputs: int) -> dict[str, Any
     if algorithm != "dqn":
         kwargs = {**kwargs, "ortho_init": False}  # the saved weights replace them anyway
     return kwargs
+
+
+def _nets(arch: Any) -> list[list[int]]:
+    """The hidden layers' widths of each net ``net_arch`` describes (SB3's: one list for
+    both, or ``pi`` and ``vf``), at most :data:`MAX_LAYERS` each: counted before a layer is
+    built. A ValueError otherwise."""
+    nets = list(arch.values()) if isinstance(arch, dict) else [arch, arch]
+    if isinstance(arch, dict) and not set(arch) <= {"pi", "vf"}:
+        raise ValueError(f"policy_kwargs: net_arch {shown(arch)} names other nets than pi "
+                         "and vf")
+    for net in nets:
+        if not isinstance(net, list):
+            raise ValueError(f"policy_kwargs: net_arch {shown(arch)} is not a list of layer "
+                             "widths")
+        if len(net) > MAX_LAYERS:
+            raise ValueError(f"policy_kwargs: net_arch has {len(net):,} layers; allowed: at "
+                             f"most {MAX_LAYERS}")
+        if not all(isinstance(n, int) and not isinstance(n, bool) and n > 0 for n in net):
+            raise ValueError(f"policy_kwargs: net_arch {shown(arch)} is not a list of layer "
+                             "widths")
+    return nets
 
 
 def _known_class(module: str, name: str):

@@ -303,7 +303,7 @@ class ScenarioAsker:
         """The session's earlier questions, each ``{"text", "scenario"}``, and each read again
         in its scenario's room; a file xar did not write is one line naming it."""
         path = self.run / ASK_FOLDER / session / SESSION_FILE
-        entries = _read_session(self.run, path)
+        entries = read_session(self.run, path)
         try:
             return entries, [parse_question(e["text"], self._room(self._scenario(
                 e["scenario"])), self.world) for e in entries]
@@ -312,7 +312,7 @@ class ScenarioAsker:
                            "session anew") from None
 
 
-def _read_session(run: Path, path: Path) -> list[dict]:
+def read_session(run: Path, path: Path) -> list[dict]:
     """The questions of the session file ``path`` in ``run``, each ``{"text", "scenario"}``
     (none where there is no file yet); one line for a file xar did not write: a link out of
     the run, a FIFO, one too big or too deep, or one not of that shape."""

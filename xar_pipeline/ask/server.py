@@ -7,6 +7,11 @@ Each run folder is opened once, at start-up, and addressed by its folder name. A
 (an unknown run, malformed JSON, a state that cannot occur) is a 4xx with ``{"error": "<one
 line>"}``, never a traceback, and the server goes on serving. The asker is not thread-safe, so
 every call into it holds one lock.
+
+Of a run folder only what the report and the ask page show is served (:data:`RUN_FILES`): its
+policy, its experience, its sessions' files and a study someone prepared inside it are a 404.
+Every reply says ``Cache-Control: no-store`` (:data:`REPLY_HEADERS`): a participant's page or
+the admin page is not kept by a shared computer's browser.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from __future__ import annotations
 import errno
 import json
 import logging
+import os
 import re
 import socket
 import threading
@@ -25,22 +31,40 @@ from urllib.parse import quote
 
 from fastapi import FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse
-from fastapi.staticfiles import StaticFiles
+from fastapi.responses import HTMLResponse, JSONResponse, RedirectResponse, Response
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, model_validator
 from starlette.exceptions import HTTPException
 
+from xar_pipeline._files import is_inside, read_bounded
 from xar_pipeline.ask.questions import AskError
 from xar_pipeline.ask.run_folder import open_run
 from xar_pipeline.config import FILE_NAME
 from xar_pipeline.errors import XarError, clipped, shown
-from xar_pipeline.user_study.server import add_study
+from xar_pipeline.user_study.server import add_study, admin_login_path
 from xar_pipeline.user_study.study import Study, is_study_folder
 
 #: Bodies larger than this are refused before they are parsed: a question is about 300 bytes.
 MAX_BODY_BYTES = 16_384
 #: What page.html holds in place of its config: the run shown, every run served, the conditions.
 PAGE_CONFIG = "{{config}}"
+
+#: What every reply says: nothing kept by a browser or a proxy (a participant's page, the
+#: admin page), no address sent on to another site, no content type guessed.
+REPLY_HEADERS = {"Cache-Control": "no-store", "Referrer-Policy": "no-referrer",
+                 "X-Content-Type-Options": "nosniff"}
+
+_PART = r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,127}"  # a file or folder name: never "..", never hidden
+#: The files of a run folder ``/runs/NAME/...`` serves: the report, its panels and world models,
+#: and the ask page's panels (``ask/SESSION/N/``). Nothing else: the policy, the experience,
+#: a session's file, a study prepared inside the folder, anything added later.
+RUN_FILES = (re.compile(r"report\.html"),
+             re.compile(rf"panels/(?:{_PART}/)*{_PART}\.png"),
+             re.compile(rf"world_models/(?:{_PART}/)*{_PART}\.graphml"),
+             re.compile(rf"ask/{FILE_NAME['pattern']}/[0-9]{{1,9}}/{_PART}\.png"))
+RUN_FILES_TEXT = "report.html, panels/*.png, world_models/*.graphml, ask/SESSION/N/*.png"
+MEDIA_TYPES = {".html": "text/html; charset=utf-8", ".png": "image/png",
+               ".graphml": "application/xml"}
+MAX_SERVED_BYTES = 256 * 2**20  # a world model of a big room is a few MB
 
 log = logging.getLogger("xar.serve")
 
@@ -108,7 +132,7 @@ class ServeError(XarError):
 
 
 class UnknownRun(XarError):
-    """A request names a run this server does not serve (404)."""
+    """A request names a run, or a file of one, that this server does not serve (404)."""
 
 
 def one_line(text: str) -> str:
@@ -117,7 +141,9 @@ def one_line(text: str) -> str:
 
 
 def error_reply(status: int, message: object) -> JSONResponse:
-    return JSONResponse({"error": one_line(message)}, status_code=status)
+    # the headers here too: a 500 is answered outside the middleware that adds them
+    return JSONResponse({"error": one_line(message)}, status_code=status,
+                        headers=REPLY_HEADERS)
 
 
 def validation_message(exc: RequestValidationError) -> str:
@@ -150,7 +176,7 @@ def create_app(folders: list[Path]) -> FastAPI:
     add_error_handlers(app)
     add_page_routes(app, askers, studies)
     add_ask_routes(app, askers, studies, lock)
-    mount_runs(app, askers)
+    add_run_files(app, askers, studies)
     for study in studies.values():
         add_study(app, study)
     return app
@@ -197,7 +223,7 @@ def asker_of(askers: Askers, studies: dict[str, Study], name: str | None):
 
 
 def run_url(name: str, path: str) -> str:
-    """The URL of ``path`` in run ``name``'s folder, as :func:`mount_runs` serves it."""
+    """The URL of ``path`` in run ``name``'s folder, as :func:`add_run_files` serves it."""
     return f"/runs/{quote(name)}/{quote(path)}"
 
 
@@ -240,6 +266,12 @@ def add_error_handlers(app: FastAPI) -> None:
                                     f"most {MAX_BODY_BYTES}")
         return await call_next(request)
 
+    @app.middleware("http")  # added last, so outermost: on the replies above too
+    async def _reply_headers(request: Request, call_next):
+        reply = await call_next(request)
+        reply.headers.update(REPLY_HEADERS)
+        return reply
+
 
 def add_page_routes(app: FastAPI, askers: Askers, studies: dict[str, Study]) -> None:
     """``GET /``: the ask page of a run, its config filled in (studies only: a redirect to the
@@ -265,8 +297,9 @@ def add_page_routes(app: FastAPI, askers: Askers, studies: dict[str, Study]) -> 
 
 def add_ask_routes(app: FastAPI, askers: Askers, studies: dict[str, Study],
                    lock: threading.Lock) -> None:
-    """``GET /api/room``: a run's room to draw; ``POST /api/ask``: a question's answer, its
-    panels as URLs. Every call into an asker holds ``lock``."""
+    """``GET /api/room``: a run's room to draw; ``GET /api/session``: a session's questions
+    so far; ``POST /api/ask``: a question's answer, its panels as URLs. Every call into an
+    asker holds ``lock``."""
 
     @app.get("/api/room")
     def room(run: str | None = Query(None, max_length=256),
@@ -277,6 +310,13 @@ def add_ask_routes(app: FastAPI, askers: Askers, studies: dict[str, Study],
                            "({\"question\": \"why ... at ...?\"})")
         with lock:
             return asker.room(scenario)
+
+    @app.get("/api/session")
+    def session(session: str = Query(max_length=256),
+                run: str | None = Query(None, max_length=256)):
+        asker = asker_of(askers, studies, run)
+        return {"run": asker.name, "session": session,
+                "questions": session_questions(askers[asker.name][1], session)}
 
     @app.post("/api/ask")
     def ask(body: AskRequest):
@@ -290,10 +330,49 @@ def add_ask_routes(app: FastAPI, askers: Askers, studies: dict[str, Study],
         return {"run": asker.name, **answer}
 
 
-def mount_runs(app: FastAPI, askers: Askers) -> None:
-    """Each run folder's files (report, panels) at ``/runs/NAME/``."""
-    for name, (_, folder) in askers.items():  # StaticFiles refuses paths out of the folder
-        app.mount(f"/runs/{name}", StaticFiles(directory=folder), name=f"run-{name}")
+def session_questions(folder: Path, session: str) -> list[dict]:
+    """The questions asked so far in ``session`` of the run in ``folder``, each ``{"text",
+    "scenario"}`` (none before the first): what the ask page lists, and all it is told of
+    ``RUN/ask/SESSION/session.json``, which is not served itself."""
+    if not re.fullmatch(FILE_NAME["pattern"], session):  # it names a folder of the run
+        raise AskError(f"session: got {shown(session)}; allowed: {FILE_NAME['pattern_text']}")
+    from xar_pipeline.ask.scenario import ASK_FOLDER, SESSION_FILE, read_session
+
+    entries = read_session(folder, folder / ASK_FOLDER / session / SESSION_FILE)
+    return [{"text": e["text"], "scenario": e["scenario"]} for e in entries]
+
+
+def add_run_files(app: FastAPI, askers: Askers, studies: dict[str, Study]) -> None:
+    """``GET /runs/NAME/PATH``: the file ``PATH`` of a run folder, if :data:`RUN_FILES` allows
+    it (:func:`run_file`); anything else is a 404."""
+
+    @app.get("/runs/{name}/{path:path}")
+    def run_files(name: str, path: str):
+        asker_of(askers, studies, name)  # an UnknownRun for a run not served
+        found = run_file(askers[name][1], name, path)
+        try:  # one open: no FIFO, nothing swapped in since the check
+            data = read_bounded(found, MAX_SERVED_BYTES, XarError, "file", "a file",
+                                inside=askers[name][1])
+        except XarError:  # its reason names the server's own folders: not the client's
+            raise UnknownRun(f"{shown(path)} of run {name}: no such file") from None
+        return Response(data, media_type=MEDIA_TYPES[found.suffix])
+
+
+def run_file(folder: Path, name: str, path: str) -> Path:
+    """The file ``path`` names in run ``name``'s folder ``folder`` (resolved), or an
+    :class:`UnknownRun` (404): a path :data:`RUN_FILES` does not allow, or one that leads, by
+    a link, out of the folder or to a file it does not allow (``panels/x.png`` to
+    ``policy.zip``)."""
+    found = Path(os.path.realpath(folder / path)) if _allowed(path) else folder
+    real = found.relative_to(folder).as_posix() if is_inside(found, folder) else ""
+    if not _allowed(real):  # what the path names, its links followed
+        raise UnknownRun(f"{shown(path)} of run {name}: not served; a run serves "
+                         f"{RUN_FILES_TEXT}")
+    return found
+
+
+def _allowed(path: str) -> bool:
+    return any(pattern.fullmatch(path) for pattern in RUN_FILES)
 
 
 @contextmanager
@@ -333,10 +412,11 @@ def serve(folders: list[Path], host: str = "127.0.0.1", port: int = 8000) -> Non
               ((runs, "run folder", "run folders"), (len(studies), "study", "studies")) if n]
     print(f"xar serve: {url}/ ({', '.join(served)}); Ctrl-C stops it", flush=True)
     for study in studies:
-        name = quote(study.resolve().name)
-        print(f"  study {name}: participants open {url}/studies/{name}/p/CODE (codes in "
-              f"{study / 'schedule.csv'}); progress at {url}/studies/{name}/admin?token=TOKEN "
-              f"(TOKEN in {study / 'admin_token'})", flush=True)
+        name = study.resolve().name
+        print(f"  study {quote(name)}: participants open {url}/studies/{quote(name)}/p/CODE "
+              f"(codes in {study / 'schedule.csv'}); progress: log in once at "
+              f"{url}{admin_login_path(app, name)} (or at {url}/studies/{quote(name)}/admin/"
+              f"login with the token in {study / 'admin_token'})", flush=True)
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning"))
     try:
         server.run(sockets=[listening])

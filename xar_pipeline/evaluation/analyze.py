@@ -21,7 +21,10 @@ any other       a rating: an integer from 1 to 7 (the paper's seven-point scale)
                 letters, digits and ``_``, starting with a letter.
 =============== ================================================================================
 
-Columns may come in any order; blank lines are skipped; cells are stripped of spaces. Reverse
+Columns may come in any order; blank lines are skipped; cells are stripped of spaces. A cell
+that starts with ``'`` and then ``=``, ``+``, ``-``, ``@``, a tab, a CR or another ``'`` reads
+without the first ``'``: that is how ``xar study export`` keeps a cell from running as a
+spreadsheet formula (:func:`csv_line`), so its cells analyse as what they say. Reverse
 items (the paper swapped the adjectives of two Godspeed safety items) before writing the file.
 Quoting is strict CSV: a quoted cell is quoted whole (``"a, b"``), a quote inside it doubled
 (``""``). Limits, far above a real study's (the paper's file is 3 KB): at most
@@ -55,7 +58,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from xar_pipeline._files import read_bounded
-from xar_pipeline.errors import AnswersError, clipped, shown
+from xar_pipeline.errors import AnswersError, clipped, printable, shown
 from xar_pipeline.evaluation.statistics import compare_with_best, cronbach_alpha
 
 REQUIRED_COLUMNS = ("participant", "condition", "scenario", "true_map", "q1_answer")
@@ -74,6 +77,37 @@ MAX_BYTES = 10_000_000
 MAX_COLUMNS = 100
 MAX_CONDITIONS = 20
 MAX_SCENARIOS = 1000
+
+#: a cell's first characters a spreadsheet takes for a formula (OWASP, "CSV Injection")
+FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+#: the cells :func:`csv_line` prefixes with ``'``: a formula's, and one that starts with
+#: ``'`` itself, so that :func:`unprefixed` gives back every cell exactly
+_PREFIXED = (*FORMULA_START, "'")
+
+
+def csv_line(cells: Sequence[object]) -> str:
+    """One line of a CSV file xar writes for people to open (a study's schedule, its answers):
+    a cell a spreadsheet would run (its first character one of :data:`FORMULA_START`)
+    prefixed with ``'`` and quoted, as OWASP's CSV-injection advice has it (a cell that
+    starts with ``'`` too, so the prefix is never ambiguous); the others quoted only where
+    CSV needs it. :func:`read_answers` (and the schedule's reader, through
+    :func:`unprefixed`) read every cell back as it was."""
+    return ",".join(_csv_cell(str(cell)) for cell in cells) + "\n"
+
+
+def _csv_cell(text: str) -> str:
+    risky = text.startswith(_PREFIXED)
+    if risky:
+        text = "'" + text
+    if risky or any(c in text for c in ',"\r\n'):
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
+def unprefixed(cell: str) -> str:
+    """``cell`` without the ``'`` :func:`csv_line` puts before a cell a spreadsheet would run
+    (or one starting with ``'``); any other cell as it is (``'a`` stays ``'a``)."""
+    return cell[1:] if cell.startswith("'") and cell[1:].startswith(_PREFIXED) else cell
 
 
 @dataclass(frozen=True)
@@ -117,9 +151,17 @@ def read_answers(path: str | Path) -> Answers:
     Raises
     ------
     AnswersError
-        Naming the file, the row (line number) and column, the bad value and what is allowed.
+        Naming the file, the row (line number) and column, the bad value and what is allowed,
+        in one line that is safe to print (:func:`printable`).
     """
-    path = Path(path)
+    try:
+        return _read_answers(Path(path))
+    except AnswersError as exc:  # a cell or a file name may hold ESC or a newline
+        raise AnswersError(printable(exc)) from None
+
+
+def _read_answers(path: Path) -> Answers:
+    """:func:`read_answers`, its messages as they are."""
     data = read_bounded(path, MAX_BYTES, AnswersError, "answers file", "an answers file",
                         " (some 100,000 rows of a few ratings)")
     numbered = [(start, end, row) for start, end, row in _csv_rows(path, _text(path, data))
@@ -128,13 +170,19 @@ def read_answers(path: str | Path) -> Answers:
         raise AnswersError(f"{path}: the file is empty; it needs a header row "
                            f"({', '.join(REQUIRED_COLUMNS)}, ratings...) and answers")
     (_, _, header), body = numbered[0], numbered[1:]
-    columns = [cell.strip() for cell in header]
+    columns = [cell_value(cell) for cell in header]
     questions, scales = _check_header(path, columns)
     if not body:
         raise AnswersError(f"{path}: the header has no answer rows below it")
     rows = [_parse_row(path, start, end, columns, cells) for start, end, cells in body]
     _check_rows(path, rows)
     return Answers(str(path), tuple(rows), questions, scales)
+
+
+def cell_value(text: str) -> str:
+    """A cell as xar reads it back (an answers file, a schedule): stripped of spaces, the
+    ``'`` an export puts before a formula-like cell dropped (:func:`csv_line`)."""
+    return unprefixed(text.strip()).strip()
 
 
 def _text(path: Path, data: bytes) -> str:
@@ -234,7 +282,7 @@ def _parse_row(path: Path, line: int, end: int, columns: list[str], cells: list[
         spans = f" (a quoted cell runs from this row to line {end})" if end > line else ""
         raise AnswersError(f"{where}: got {len(cells)} cells{spans}; the header has "
                            f"{len(columns)} columns ({clipped(', '.join(columns))})")
-    values = dict(zip(columns, (cell.strip() for cell in cells)))
+    values = dict(zip(columns, (cell_value(cell) for cell in cells)))
     for name in REQUIRED_COLUMNS:
         if not values[name]:
             allowed = (f"a map name or {DONT_KNOW!r}" if name == "q1_answer"
@@ -357,7 +405,8 @@ def _scales(answers: Answers) -> dict[str, dict[str, Any]]:
 
 
 def format_analysis(analysis: dict[str, Any]) -> list[str]:
-    """The analysis as text tables, the way ``xar analyze`` prints them."""
+    """The analysis as text tables, the way ``xar analyze`` prints them; the file's names
+    (conditions, scenarios) :func:`printable`."""
     conditions = analysis["conditions"]
     measures = [m for m, table in analysis["table_1"].items() if table is not None]
     lines = [f"{analysis['n_rows']} answers from {analysis['n_participants']} participants: "
@@ -391,15 +440,16 @@ def format_analysis(analysis: dict[str, Any]) -> list[str]:
         for scale, entry in analysis["scales"].items():
             alpha = (f"{entry['alpha']:.3f}" if entry["alpha"] is not None
                      else f"undefined ({entry['why']})")
-            lines.append(f"  {scale}: {len(entry['items'])} items, alpha {alpha}, "
+            lines.append(f"  {printable(scale)}: {len(entry['items'])} items, alpha {alpha}, "
                          f"n={entry['n']}")
     return lines
 
 
 def text_table(headers: Sequence[str], rows: Sequence[Sequence[object]], digits: int = 2
                ) -> list[str]:
-    """Left-aligned columns of text, floats rounded to ``digits``: the lines of a table."""
-    cells = [[f"{v:.{digits}f}" if isinstance(v, float) else str(v) for v in row]
+    """Left-aligned columns of text, floats rounded to ``digits``, every cell
+    :func:`printable`: the lines of a table."""
+    cells = [[f"{v:.{digits}f}" if isinstance(v, float) else printable(v) for v in row]
              for row in [headers, *rows]]
     widths = [max(len(row[i]) for row in cells) for i in range(len(headers))]
     return ["  ".join(v.ljust(w) for v, w in zip(row, widths)).rstrip() for row in cells]

@@ -1,6 +1,6 @@
 """Training a PPO agent on a study's layouts with experience recorded, and the finished
 training a run folder keeps (``policy.zip``, ``experience.npz``, ``training.json``) and a rerun
-reuses; a policy is loaded as data (:meth:`PPOAgent.load`). The key/door and MiniGrid studies
+reuses; a policy is loaded as data (:func:`load_policy`). The key/door and MiniGrid studies
 use these.
 
 The world (:class:`~xar_pipeline.world.World`) gives the env: ``world.make_vec_env(layouts,
@@ -29,14 +29,14 @@ from typing import TYPE_CHECKING
 
 from tqdm import tqdm
 
-from xar_pipeline._files import write_atomic, write_json
+from xar_pipeline._files import read_json, write_atomic, write_json
 from xar_pipeline._version import __version__
-from xar_pipeline.agents import evaluate_policy
+from xar_pipeline.agents import evaluate_policy, sb3
 from xar_pipeline.agents.policy_file import policy_error, read_policy
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.run.folder import keep
 from xar_pipeline.run.seeds import Seeds
-from xar_pipeline.world_model import load_experience, save_experience
+from xar_pipeline.world_model import load_experience, record, save_experience
 
 if TYPE_CHECKING:
     from xar_pipeline.agents.ppo import PPOAgent
@@ -49,10 +49,15 @@ TRAINING_MARKER = "training.json"  # written last: its presence means training f
 MARKER_KEYS = {"fingerprint": str, "sha256": dict, "timesteps": int, "checks": list,
                "seconds": (int, float), "seconds_checking": (int, float)}
 TRAINING_FILES = (POLICY_FILE, EXPERIENCE_FILE)
+#: the largest of each that is loaded
+MAX_FILE_BYTES = {POLICY_FILE: sb3.MAX_FILE_BYTES, EXPERIENCE_FILE: record.MAX_FILE_BYTES}
 #: the marker's format, part of the fingerprint: 2 records the files' SHA-256, so a marker
 #: of an older xar (none) reads as another training, and the run trains again; 3: PPO no
 #: longer divides MiniGrid's image codes by 255, so an egocentric training before it is another
 MARKER_FORMAT = 3
+#: the largest marker read back: one of a long training with a check every few steps is a
+#: few MB (each check about 50 bytes)
+MAX_MARKER_BYTES = 16 * 1024**2
 
 
 def trained_agent(world: World, manifest, train_layouts: list, out: Path, seeds: Seeds, log):
@@ -133,7 +138,7 @@ def load_finished_training(out: Path, fingerprint: str, world: World):
     write, a file missing, or one that is not the file the marker recorded (copied from
     another run, damaged) is a :class:`RunFolderError` naming it."""
     marker = out / TRAINING_MARKER
-    if not marker.is_file():
+    if not marker.exists():  # anything else there (a folder, a FIFO) is read, and refused
         return None
     log = read_training_marker(marker)
     if log["fingerprint"] != fingerprint:
@@ -144,19 +149,29 @@ def load_finished_training(out: Path, fingerprint: str, world: World):
         if not path.is_file():
             raise RunFolderError(f"{path}: missing although {marker} says training "
                                  "finished; delete the marker to train again")
+        if path.stat().st_size > MAX_FILE_BYTES[name]:  # not hashed: it would not be loaded
+            raise RunFolderError(f"{path}: over {MAX_FILE_BYTES[name]:,} bytes, more than "
+                                 f"xar saves; delete it and {marker} to train again")
         if file_sha256(path) != log["sha256"][name]:
             raise RunFolderError(f"{path}: not the file {marker.name} recorded (its SHA-256 "
                                  "differs: copied from another run, or damaged); delete "
                                  f"{marker} to train again")
-    return load_policy(world, out / POLICY_FILE), load_experience(out / EXPERIENCE_FILE), log
+    experience = load_experience(out / EXPERIENCE_FILE)  # first: it needs no torch
+    return load_policy(world, out / POLICY_FILE), experience, log
+
+
+class _MarkerError(RunFolderError):
+    """A training marker that cannot be read: deleting it trains again."""
+
+    def __init__(self, message: str):
+        super().__init__(f"{message}; delete it to train again")
 
 
 def read_training_marker(marker: Path) -> dict:
-    """The marker's contents: a JSON object with a ``fingerprint``, else an error."""
-    try:
-        log = json.loads(marker.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:  # ValueError: not JSON, or not UTF-8
-        raise _not_a_marker(marker, f"unreadable: {exc}") from None
+    """The marker's contents: a JSON object with a ``fingerprint``, at most
+    :data:`MAX_MARKER_BYTES`, inside its run folder, else an error."""
+    log = read_json(marker, MAX_MARKER_BYTES, _MarkerError, "training marker",
+                    "a training marker written by xar", inside=marker.parent)
     if not isinstance(log, dict) or not isinstance(log.get("fingerprint"), str):
         raise _not_a_marker(marker, "no 'fingerprint'")
     return log
@@ -188,10 +203,17 @@ def file_sha256(path: Path) -> str:
 
 
 def load_policy(world: World, path: Path) -> PPOAgent:
-    """The saved policy of a training in ``world`` (its spaces are the env's)."""
+    """The saved policy of a training in ``world`` (its spaces are the env's), read once and
+    loaded as data from its counted members (:func:`~xar_pipeline.agents.sb3.load_model`);
+    a :class:`RunFolderError` naming the file if it cannot be."""
     from xar_pipeline.agents.ppo import PPOAgent  # torch: only a run loads it
+    from xar_pipeline.agents.sb3 import PolicyZip, load_model
 
-    return PPOAgent.load(path, *world.spaces())
+    try:
+        return PPOAgent(load_model(PolicyZip.read(path), "ppo", *world.spaces()))
+    except ValueError as exc:
+        raise RunFolderError(f"{path}: cannot load the saved policy ({exc}); delete it and the "
+                             "training marker beside it to train again") from None
 
 
 def train(world: World, manifest, train_layouts: list, seed: int, check_seed: int):

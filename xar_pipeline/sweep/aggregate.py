@@ -40,55 +40,89 @@ SHARE_GROUPS = ("important steps", "user model", "simulated Table 1")
 _Step = namedtuple("_Step", "state action next_state terminated")
 
 
+#: the largest figure taken from a run: more steps or seconds than any run has, and small
+#: enough that a mean and interval of 10,000 of them stay finite
+MAX_FIGURE = 1e15
+
+
 def run_metrics(results: Mapping[str, Any]) -> dict[str, dict[str, float]]:
     """``{group: {figure: value}}`` of one run's ``results.json``; a figure the run does not
-    have is left out (a grid-world run has no user model)."""
+    have is left out (a grid-world run has no user model), and so is one it has as anything
+    but a number the figure can be (a NaN: no episode; a flag, a text, a list, a share over
+    1 or a negative count in a file xar did not write): :func:`figure_value`."""
     groups: dict[str, dict[str, float]] = {}
-    policy = results.get("policy") or {}
-    for group, name, value in (
-            ("policy", "held-out success", policy.get("success_rate")),
-            ("policy", "held-out success, greedy", (policy.get("greedy") or {}).get(
-                "success_rate")),
-            ("training", "steps to stop", policy.get("timesteps"))):
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            groups.setdefault(group, {})[name] = float(value)
-    scenarios = results.get("scenarios") or []
-    keydoor = (results.get("manifest") or {}).get("env", {}).get("id") == "keydoor"
-    plans = [s["scenes"] for s in scenarios if keydoor and s.get("scenes")]
-    if keydoor:  # the shares below are of these plans
-        groups.setdefault("plans", {})["scenarios with a plan"] = float(len(plans))
-    for kind in IMPORTANT_KINDS:
-        flags = [_important(plan, kind) for plan in plans]
-        flags = [flag for flag in flags if flag is not None]
-        if flags:
-            groups.setdefault("important steps", {})[f"{kind} step important"] = \
-                sum(flags) / len(flags)
+
+    def add(group: str, name: str, value: Any) -> None:
+        number = figure_value(value, is_share(group, name))
+        if number is not None:
+            groups.setdefault(group, {})[name] = number
+
+    policy = _mapping(results.get("policy"))
+    add("policy", "held-out success", policy.get("success_rate"))
+    add("policy", "held-out success, greedy", _mapping(policy.get("greedy")).get("success_rate"))
+    add("training", "steps to stop", policy.get("timesteps"))
+    scenarios = [s for s in _list(results.get("scenarios")) if isinstance(s, dict)]
+    if _mapping(_mapping(results.get("manifest")).get("env")).get("id") == "keydoor":
+        plans = [s["scenes"] for s in scenarios if _list(s.get("scenes"))]
+        add("plans", "scenarios with a plan", len(plans))  # the shares below are of these
+        for kind in IMPORTANT_KINDS:
+            flags = [flag for flag in (_important(plan, kind) for plan in plans)
+                     if flag is not None]
+            if flags:
+                add("important steps", f"{kind} step important", sum(flags) / len(flags))
     users = [s["user_model"] for s in scenarios if isinstance(s.get("user_model"), dict)]
     for method in METHODS:
-        right = [u[method]["correct"] for u in users if isinstance(u.get(method), dict)]
+        right = [_mapping(u.get(method)).get("correct") for u in users]
+        right = [flag for flag in right if isinstance(flag, bool)]
         if right:
-            groups.setdefault("user model", {})[method] = sum(right) / len(right)
-    observers = ((results.get("evaluation") or {}).get("observers") or {})
+            add("user model", method, sum(right) / len(right))
+    observers = _mapping(_mapping(results.get("evaluation")).get("observers"))
     for observer, found in observers.items():
-        for condition, figures in (found.get("by_condition") or {}).items():
-            groups.setdefault("simulated Table 1", {})[f"{observer}: {condition}"] = \
-                float(figures["accuracy"])
-    for stage, seconds in (results.get("timings") or {}).items():
-        if isinstance(seconds, (int, float)):
-            groups.setdefault("seconds", {})[stage] = float(seconds)
-    finite = {group: {name: value for name, value in figures.items() if math.isfinite(value)}
-              for group, figures in groups.items()}  # a NaN (no episode) is no figure
-    return {group: figures for group, figures in finite.items() if figures}
+        for condition, figures in _mapping(_mapping(found).get("by_condition")).items():
+            add("simulated Table 1", f"{observer}: {condition}",
+                _mapping(figures).get("accuracy"))
+    for stage, seconds in _mapping(results.get("timings")).items():
+        add("seconds", stage, seconds)
+    return groups
 
 
-def _important(plan: Sequence[Mapping], kind: str) -> bool | None:
-    """Whether the plan's first step of ``kind`` is important; None if it has none."""
+def figure_value(value: Any, share: bool) -> float | None:
+    """``value`` as a figure: a finite number (not a flag) of at least 0, at most 1 for a
+    share and :data:`MAX_FIGURE` for the rest; None for anything else."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    number = float(min(value, MAX_FIGURE + 1))  # an int of 400 digits is no float
+    return number if 0 <= number <= (1 if share else MAX_FIGURE) else None
+
+
+def _mapping(value: Any) -> Mapping:
+    return value if isinstance(value, dict) else {}
+
+
+def _list(value: Any) -> list:
+    return value if isinstance(value, list) else []
+
+
+def _important(plan: Sequence, kind: str) -> bool | None:
+    """Whether the plan's first step of ``kind`` is important; None if it has none, or is not
+    a plan of key/door steps (each a state and next state of 5 integers or more, an action,
+    flags)."""
+    if not all(_is_step(scene) for scene in plan):
+        return None
     steps = [_Step(tuple(s["state"]), s["action"], tuple(s["next_state"]), s["terminated"])
              for s in plan]
     for scene, found in zip(plan, step_kinds(steps)):
         if found == kind:
             return bool(scene["important"])
     return None
+
+
+def _is_step(scene: Any) -> bool:
+    return isinstance(scene, dict) and isinstance(scene.get("action"), str) and all(
+        isinstance(scene.get(key), list) and len(scene[key]) >= 5
+        and all(isinstance(v, int) for v in scene[key]) for key in ("state", "next_state")) \
+        and isinstance(scene.get("terminated"), bool) \
+        and isinstance(scene.get("important"), bool)
 
 
 def aggregate(out: Path, jobs: Sequence, failures: Mapping[str, str] | None = None) -> dict:
@@ -185,8 +219,8 @@ def _plot(path: Path, group: str, figures: Sequence[str], settings: Mapping[str,
             means.append(found["mean"])
             low = found["low"] if found["low"] is not None else found["mean"]
             high = found["high"] if found["high"] is not None else found["mean"]
-            below.append(found["mean"] - low)
-            above.append(high - found["mean"])
+            below.append(max(0.0, found["mean"] - low))  # matplotlib refuses a negative bar
+            above.append(max(0.0, high - found["mean"]))
         label = ", ".join(part for part in (name if len(settings) > 1 else "", kind) if part)
         ax.errorbar(xs, means, yerr=[below, above], fmt="o", capsize=3, label=label or None)
     ax.set_xticks(range(len(xs_of)), xs_of, rotation=30, ha="right", fontsize=8)

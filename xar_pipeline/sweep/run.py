@@ -19,8 +19,8 @@ run`` resumes a folder (a finished training is reused).
 from __future__ import annotations
 
 import fcntl
-import json
 import os
+import re
 import time
 import traceback
 from contextlib import contextmanager
@@ -28,12 +28,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
-from xar_pipeline._files import write_json
+from xar_pipeline._files import read_json, write_json
+from xar_pipeline.errors import XarError, shown
 from xar_pipeline.sweep.aggregate import SWEEP_JSON, aggregate
-from xar_pipeline.sweep.plan import Job, Setting, SweepError, plan_sweep
-from xar_pipeline.sweep.tasks import run_tasks
+from xar_pipeline.sweep.plan import MAX_JOBS, Job, Setting, SweepError, plan_sweep
+from xar_pipeline.sweep.tasks import check_reachable, run_tasks
 
 PLAN_FILE = "sweep-plan.json"  # every run swept into the folder, with its manifest
+#: the largest plan read back: each run's resolved manifest is a few KB, and the plan keeps
+#: every run swept into its folder
+MAX_PLAN_BYTES = 256 * 1024**2
+#: the most runs a plan may hold (each sweep into the folder adds its own)
+MAX_PLANNED = 10 * MAX_JOBS
+#: sweep.json, read back for its failures only
+MAX_SUMMARY_BYTES = 64 * 1024**2
+#: a job's name as :func:`~xar_pipeline.sweep.plan.job_name` makes it: [SETTING/]seed-N
+_JOB_NAME = re.compile(r"(?:(?!\.{1,2}/)[A-Za-z0-9_.,=+\-\[\]]{1,200}/)?seed-[0-9]{1,9}")
 
 
 @dataclass(frozen=True)
@@ -53,9 +63,11 @@ def run_sweep(manifest: Path, seeds: Sequence[int], settings: Sequence[tuple[str
     # 1. The runs, each manifest checked; the folder's plan keeps every run swept into it.
     jobs = plan_sweep(manifest, seeds, settings, out)
     with _sweep_folder(out):
-        planned = _merged_plan(out, jobs)
         # 2. Finished ones are not redone.
         todo = [job for job in jobs if not job.finished()]
+        if todo and address is not None:  # before the plan grows: Ray would wait without end
+            check_reachable(address)
+        planned = _merged_plan(out, jobs)
         log(f"{len(jobs)} runs: {len(jobs) - len(todo)} finished before, {len(todo)} to run")
         # 3. The rest as Ray tasks.
         outcomes = run_tasks(run_job, [_task(job, out) for job in todo], address=address,
@@ -83,12 +95,8 @@ def aggregate_folder(out: Path) -> dict:
         if jobs is None:
             raise SweepError(f"{out}: no sweep plan xar wrote ({PLAN_FILE}); run the sweep "
                              "into it first (xar sweep MANIFEST --seeds ... --out DIR)")
-        try:
-            failed = json.loads((out / SWEEP_JSON).read_text(encoding="utf-8"))["failed"]
-        except (OSError, ValueError, KeyError, TypeError):
-            failed = {}
         unfinished = {job.name for job in jobs if not job.finished()}
-        return aggregate(out, jobs, {name: error for name, error in dict(failed).items()
+        return aggregate(out, jobs, {name: error for name, error in _last_failures(out).items()
                                      if name in unfinished})
 
 
@@ -148,16 +156,50 @@ def _sweep_folder(out: Path, create: bool = True) -> Iterator[None]:
 
 
 def _read_plan(out: Path) -> list[Job] | None:
-    """The runs the folder's plan holds, or None without a plan."""
-    try:
-        plan = json.loads((out / PLAN_FILE).read_text(encoding="utf-8"))
-        return [Job(Setting(tuple((path, value) for path, value in job["setting"])),
-                    job["seed"], job["manifest"], out / job["name"]) for job in plan["jobs"]]
-    except FileNotFoundError:
+    """The runs the folder's plan holds, or None without a plan; a :class:`SweepError` of
+    one line for a plan xar did not write (too big, nested too deep, not its runs)."""
+    path = out / PLAN_FILE
+    if not os.path.lexists(path):
         return None
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise SweepError(f"{out / PLAN_FILE}: not a sweep plan xar wrote ({exc!r}); move it "
-                         "away and sweep again") from None
+    plan = read_json(path, MAX_PLAN_BYTES, SweepError, "sweep plan", "a sweep plan xar wrote")
+    jobs = plan.get("jobs") if isinstance(plan, dict) else None
+    if not isinstance(jobs, list) or len(jobs) > MAX_PLANNED:
+        raise _not_a_plan(path, f"its 'jobs' is not a list of at most {MAX_PLANNED:,} runs")
+    return [_planned_job(path, entry) for entry in jobs]
+
+
+def _planned_job(path: Path, entry: Any) -> Job:
+    """One run of the plan at ``path``, as :func:`_merged_plan` writes it."""
+    if not (isinstance(entry, dict) and isinstance(entry.get("name"), str)
+            and isinstance(entry.get("seed"), int) and isinstance(entry.get("manifest"), dict)
+            and isinstance(entry.get("setting"), list)
+            and all(isinstance(pair, list) and len(pair) == 2 and isinstance(pair[0], str)
+                    for pair in entry["setting"])):
+        raise _not_a_plan(path, f"a run {shown(entry)} is not a name, seed, setting and "
+                          "manifest")
+    if not _JOB_NAME.fullmatch(entry["name"]):  # a name is a folder of the sweep
+        raise _not_a_plan(path, f"a run's name {shown(entry['name'])} is not SETTING/seed-N")
+    setting = Setting(tuple((field, value) for field, value in entry["setting"]))
+    return Job(setting, entry["seed"], entry["manifest"], path.parent / entry["name"])
+
+
+def _not_a_plan(path: Path, why: str) -> SweepError:
+    return SweepError(f"{path}: not a sweep plan xar wrote ({why}); move it away and sweep "
+                      "again")
+
+
+def _last_failures(out: Path) -> dict[str, str]:
+    """The failures the folder's last ``sweep.json`` records; none where it has none to read
+    (it is written again in any case)."""
+    try:
+        summary = read_json(out / SWEEP_JSON, MAX_SUMMARY_BYTES, SweepError, "sweep summary",
+                            "a sweep.json xar wrote")
+    except XarError:
+        return {}
+    failed = summary.get("failed") if isinstance(summary, dict) else None
+    if not isinstance(failed, dict):
+        return {}
+    return {name: error for name, error in failed.items() if isinstance(error, str)}
 
 
 def _merged_plan(out: Path, jobs: Sequence[Job]) -> list[Job]:

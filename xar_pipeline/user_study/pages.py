@@ -147,6 +147,17 @@ def code_page(action: str) -> str:
 </form>""")
 
 
+def login_page(action: str, message: str | None = None) -> str:
+    """The admin page's login: a form for the study's token, sent in the body (an address
+    would keep it in the browser's history); ``message``: why the last try was refused."""
+    refused = f'<p class="error">{escape(message)}</p>' if message else ""
+    return document("Study admin: log in", f"""{refused}
+<form method="post" action="{escape(action)}"><p><label>The study's token (the file
+<code>admin_token</code> in the study folder):
+<input type="password" name="token" autocomplete="off" required></label>
+<button type="submit">Log in</button></p></form>""")
+
+
 def admin_page(study: Study, rows: Sequence[dict], counts: dict[str, dict[str, int]],
                base: str) -> str:
     """Progress of every participant, and how many answered each scenario per condition."""

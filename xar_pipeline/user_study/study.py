@@ -24,16 +24,16 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import re
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
 
-from xar_pipeline._files import read_bounded, write_atomic
-from xar_pipeline.errors import StudyError, XarError, shown
-from xar_pipeline.evaluation.analyze import RATING_MAX, RATING_MIN
+from xar_pipeline._files import is_inside, read_bounded, read_json, write_atomic
+from xar_pipeline.config import FILE_NAME
+from xar_pipeline.errors import FileWriteError, StudyError, XarError, shown
+from xar_pipeline.evaluation.analyze import RATING_MAX, RATING_MIN, cell_value, csv_line
 from xar_pipeline.user_study.design import Visit
 from xar_pipeline.user_study.questionnaire import (
     FORM_FIELDS,
@@ -52,6 +52,8 @@ MAX_STUDY_BYTES = 50_000_000
 #: what a page shows of a scenario, each written by xar study
 SCENARIO_FIELDS = ("situation", "robot", "queries", "true_map", "maps", "explanations")
 MAX_SCHEDULE_BYTES = 50_000_000
+MAX_TOKEN_BYTES = 4096
+MEDIA = ("panels", "sentence", "both")
 
 
 class Refused(XarError):
@@ -100,25 +102,10 @@ class Study:
             raise StudyError(f"{folder}: holds no {STUDY_FILE}, so no study; prepare one with "
                              "xar study RUN --out STUDY")
         self.name = self.folder.name
-        data = read_bounded(self.folder / STUDY_FILE, MAX_STUDY_BYTES, StudyError,
-                            "study file", "a study.json xar study wrote")
-        try:
-            spec = json.loads(data)
-            self.id, self.medium = spec["study_id"], spec["medium"]
-            self.conditions = tuple(spec["conditions"])
-            self.scenarios = {s["id"]: s for s in spec["scenarios"]}
-            missing = [f"{s['id']}: {name}" for s in self.scenarios.values()
-                       for name in SCENARIO_FIELDS if name not in s]
-            missing += [f"{s['id']}: explanation of {c}" for s in self.scenarios.values()
-                        for c in self.conditions if c not in s.get("explanations", {})]
-        except (ValueError, KeyError, TypeError) as exc:
-            missing = [repr(exc)]
-        if missing:
-            raise StudyError(f"{self.folder / STUDY_FILE}: not a study file xar study wrote "
-                             f"(missing {missing[0]}); prepare the study again")
-        if not (self.folder / "images").is_dir():
-            raise StudyError(f"{self.folder}: has no images/ folder (the pictures its pages "
-                             "show); prepare the study again")
+        spec = read_spec(self.folder)
+        self.id, self.medium = spec["study_id"], spec["medium"]
+        self.conditions = tuple(spec["conditions"])
+        self.scenarios = {s["id"]: s for s in spec["scenarios"]}
         if not (self.folder / "questionnaire.yaml").is_file():
             raise StudyError(f"{self.folder}: has no questionnaire.yaml; restore it (xar study "
                              "writes the paper's questions into a new study)")
@@ -126,15 +113,11 @@ class Study:
         self.participants = read_schedule(self.folder / "schedule.csv", self.scenarios,
                                           self.conditions)
         self.by_code = {p.code.lower(): p for p in self.participants.values()}
-        token_file = self.folder / "admin_token"
-        try:
-            self.admin_token = token_file.read_text(encoding="utf-8").strip()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise StudyError(f"{token_file}: cannot be read ({exc}); write a password of at "
-                             "least 16 characters into it") from None
-        if len(self.admin_token) < 16:
-            raise StudyError(f"{token_file}: the admin password is shorter than 16 "
-                             "characters; write a longer one into it")
+        self.admin_token = read_token(self.folder / "admin_token")
+        self._open_answers(serving)
+
+    def _open_answers(self, serving: bool) -> None:
+        """The answers (``answers.sqlite``), checked against the schedule."""
         database = self.folder / "answers.sqlite"
         if not serving and not database.is_file():
             raise StudyError(f"{self.folder}: no answers yet ({database.name} is made when the "
@@ -284,14 +267,14 @@ class Study:
     def export(self, path: str | Path | None = None) -> tuple[Path, int, int]:
         """Write the answers file ``xar analyze`` reads (default ``STUDY/answers.csv``): a row
         per participant and scenario whose question 1 is answered, ratings empty where not
-        asked or not answered yet. Returns the path, the number of rows and how many of them
-        are of a scenario still in progress (some of its pages not answered yet)."""
+        asked or not answered yet; a cell a spreadsheet would run is written inert
+        (:func:`~xar_pipeline.evaluation.analyze.csv_line`). Returns the path, the number of
+        rows and how many of them are of a scenario still in progress (some of its pages not
+        answered yet)."""
         ratings = [item.id for item in self.questionnaire.items if item.kind == "rating"]
         by_participant = self.store.by_participant()
-        text = io.StringIO()
-        writer = csv.writer(text, lineterminator="\n")
-        writer.writerow(["participant", "condition", "scenario", "true_map", "q1_answer",
-                         *ratings])
+        lines = [csv_line(["participant", "condition", "scenario", "true_map", "q1_answer",
+                           *ratings])]
         rows = in_progress = 0
         for p in self.participants.values():
             answers = by_participant.get(p.id, {})
@@ -300,18 +283,18 @@ class Study:
             for visit in p.visits:
                 if (visit.scenario, MAP_ITEM) not in answers:
                     continue
-                writer.writerow([p.id, visit.condition, visit.scenario,
-                                 self.scenarios[visit.scenario]["true_map"],
-                                 answers[visit.scenario, MAP_ITEM],
-                                 *(answers.get((visit.scenario, r), "") for r in ratings)])
+                lines.append(csv_line([p.id, visit.condition, visit.scenario,
+                                       self.scenarios[visit.scenario]["true_map"],
+                                       answers[visit.scenario, MAP_ITEM],
+                                       *(answers.get((visit.scenario, r), "")
+                                         for r in ratings)]))
                 rows += 1
                 in_progress += visit.scenario in unfinished
         target = Path(path) if path is not None else self.folder / "answers.csv"
         try:
-            write_atomic(target, lambda tmp: tmp.write_text(text.getvalue(), encoding="utf-8"))
-        except OSError as exc:
-            raise StudyError(f"--out: cannot write {target} ({exc.strerror}); allowed: a file "
-                             "in a folder you can write to") from None
+            write_atomic(target, lambda tmp: tmp.write_text("".join(lines), encoding="utf-8"))
+        except FileWriteError as exc:  # a full disk, a read-only folder, a file for a folder
+            raise StudyError(f"--out: {exc}") from None
         return target, rows, in_progress
 
     def _check_stored(self) -> None:
@@ -323,6 +306,102 @@ class Study:
                 raise StudyError(f"{self.folder / 'schedule.csv'}: participant {participant} "
                                  f"answered scenario {scenario} under condition {condition}, "
                                  "which the schedule no longer says; restore the schedule")
+
+
+def file_name(value: object, what: str, where: str) -> str:
+    """``value`` if it is a name by the id rule (:data:`~xar_pipeline.config.FILE_NAME`: it
+    names files and folders of the study, and is part of its pages), else a
+    :class:`StudyError` of one line naming ``where`` and ``what``."""
+    if not isinstance(value, str) or not re.fullmatch(FILE_NAME["pattern"], value):
+        raise StudyError(f"{where}: {what} {shown(value)}; allowed: "
+                         f"{FILE_NAME['pattern_text']}")
+    return value
+
+
+def read_spec(folder: Path) -> dict:
+    """``folder/study.json``, checked: its conditions and scenario ids are names by the id
+    rule, the medium one of :data:`MEDIA`, every scenario has what a page shows, and every
+    image is a PNG file of ``images/`` (no link out of it); a :class:`StudyError` names what
+    is not."""
+    path = folder / STUDY_FILE
+    spec = read_json(path, MAX_STUDY_BYTES, StudyError, "study file",
+                     "a study.json xar study wrote", inside=folder)
+    try:
+        names = [*spec["conditions"], *(s["id"] for s in spec["scenarios"])]
+        medium, study_id = spec["medium"], spec["study_id"]
+    except (KeyError, TypeError) as exc:
+        names, missing = [], [repr(exc)]
+    else:
+        for name in names:
+            file_name(name, "condition or scenario id", str(path))
+        missing = [f"{s['id']}: {field}" for s in spec["scenarios"]
+                   for field in SCENARIO_FIELDS if field not in s]
+    if missing:
+        raise StudyError(f"{path}: not a study file xar study wrote (missing {missing[0]}); "
+                         "prepare the study again")
+    if medium not in MEDIA or not isinstance(study_id, str):
+        raise StudyError(f"{path}: medium {shown(medium)}, study_id {shown(study_id)}; "
+                         f"allowed: a medium of {', '.join(MEDIA)}, an id of text")
+    if not (folder / "images").is_dir():
+        raise StudyError(f"{folder}: has no images/ folder (the pictures its pages show); "
+                         "prepare the study again")
+    for scenario in spec["scenarios"]:
+        _check_scenario(folder, path, scenario, spec["conditions"])
+    return spec
+
+
+def _check_scenario(folder: Path, path: Path, scenario: dict, conditions: Sequence[str]
+                    ) -> None:
+    """One scenario of ``study.json``: its maps named by the id rule, the true one among them,
+    and every image it shows a PNG of the study's ``images/``."""
+    where = f"{path}: scenario {scenario['id']}"
+    try:
+        maps = {file_name(m["id"], "map", where): m["image"] for m in scenario["maps"]}
+        images = [scenario["situation"], *maps.values(), *(
+            panel for c in conditions for panel in scenario["explanations"][c]["panels"])]
+        texts = [*scenario["queries"], scenario["robot"]["next_action"],
+                 *(scenario["explanations"][c]["text"] for c in conditions)]
+    except (KeyError, TypeError) as exc:
+        raise StudyError(f"{where}: not as xar study writes it ({exc!r}); prepare the study "
+                         "again") from None
+    if scenario["true_map"] not in maps or not all(isinstance(t, str) for t in texts):
+        raise StudyError(f"{where}: true_map {shown(scenario['true_map'])}; allowed: one of "
+                         f"its maps ({', '.join(maps)}), and every sentence a text")
+    for image in images:
+        _check_image(folder, where, image)
+
+
+#: an image of a study, as prepare writes it: images/SCENARIO/NAME.png
+_IMAGE = re.compile(r"images/(?:[A-Za-z0-9_][A-Za-z0-9_.-]{0,127}/)*[A-Za-z0-9_][A-Za-z0-9_.-]"
+                    r"{0,127}\.png")
+
+
+def _check_image(folder: Path, where: str, image: object) -> None:
+    """``image`` is the path of a PNG file of the study's ``images/``, no link leading out."""
+    allowed = "a PNG file under the study's images/ (images/SCENARIO/NAME.png)"
+    if not isinstance(image, str) or not _IMAGE.fullmatch(image):
+        raise StudyError(f"{where}: image {shown(image)}; allowed: {allowed}")
+    if not is_inside(folder / image, folder / "images"):
+        raise StudyError(f"{where}: image {shown(image)} leads out of {folder / 'images'} (a "
+                         f"link); allowed: {allowed}")
+    if not (folder / image).is_file():
+        raise StudyError(f"{where}: image {shown(image)}: no such file (or not a file); "
+                         "prepare the study again")
+
+
+def read_token(path: Path) -> str:
+    """The admin page's password in ``path`` (``STUDY/admin_token``): at least 16 characters."""
+    data = read_bounded(path, MAX_TOKEN_BYTES, StudyError, "admin token file",
+                        "a file of the admin password (at least 16 characters)")
+    try:
+        token = data.decode("utf-8").strip()
+    except UnicodeDecodeError:
+        raise StudyError(f"{path}: not UTF-8 text; write a password of at least 16 "
+                         "characters into it") from None
+    if len(token) < 16:
+        raise StudyError(f"{path}: the admin password is shorter than 16 characters; write a "
+                         "longer one into it")
+    return token
 
 
 def _one(form: Mapping[str, Sequence[str]], name: str) -> str:
@@ -355,7 +434,7 @@ def read_schedule(path: Path, scenarios: Mapping[str, dict], conditions: Sequenc
         if len(row) != len(SCHEDULE_COLUMNS):
             raise StudyError(f"{path}: row {line}: {len(row)} cells; allowed: "
                              f"{len(SCHEDULE_COLUMNS)} ({', '.join(SCHEDULE_COLUMNS)})")
-        participant, code, order, scenario, condition = (cell.strip() for cell in row)
+        participant, code, order, scenario, condition = map(cell_value, row)
         where = f"{path}: row {line}"
         if not PARTICIPANT_ID.fullmatch(participant):
             raise StudyError(f"{where}: participant {shown(participant)}; allowed: letters, "
