@@ -87,7 +87,8 @@ def main(argv=None) -> int:
             answer_page(page, true_map[scenario])  # likability: the first situation done
             page.goto(f"{base}/p/{codes[1]}")
             answer_page(page, true_map[page.get_attribute("input[name=scenario]", "value")])
-            page.goto(f"{base}/admin?token={token}")
+            page.set_extra_http_headers({"X-Xar-Admin-Token": token})  # never in the address
+            page.goto(f"{base}/admin")
             shoot(page, args.out / "study_admin.png")
             browser.close()
     if errors:

@@ -14,17 +14,19 @@ it. The few files xar appends to or locks (a journal, a lock) are opened by
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import re
 import secrets
 import stat
+import zipfile
 from contextlib import contextmanager
 from contextvars import ContextVar
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-from xar_pipeline.errors import FileWriteError, LinkError, clipped
+from xar_pipeline.errors import FileWriteError, LinkError, clipped, shown
 
 _TEMP_TOKEN_BYTES = 6  # 12 hex digits in a temporary file's name
 #: the name of a temporary file :func:`write_atomic` creates: ``.{stem}.{12 hex}{suffix}``
@@ -259,3 +261,69 @@ def write_json(path: str | Path, data: Any) -> Path:
     """Write ``data`` as indented JSON, atomically."""
     text = json.dumps(data, indent=2, sort_keys=False) + "\n"
     return write_atomic(path, lambda tmp: tmp.write_text(text))
+
+
+# -- zips from elsewhere (a policy, an experience), counted before they are unpacked -----
+
+#: the most bytes a zip's directory may give each member it lists (SB3's need about 100)
+_DIRECTORY_BYTES_PER_MEMBER = 1024
+#: deflate unpacks at most 1032 bytes of each byte it reads
+_DEFLATE_RATIO = 1032
+
+
+def open_zip(content: bytes, max_members: int, max_unpacked: int) -> zipfile.ZipFile:
+    """The zip archive ``content``, counted before anything is unpacked: its directory's size
+    before :mod:`zipfile` lists it, then every entry (a name given twice counts twice, and
+    is refused): at most ``max_members``, each stored or deflated, declaring at most
+    ``max_unpacked`` bytes in all and no more than its packed bytes can hold. A
+    :class:`zipfile.BadZipFile` for what is no zip, a ValueError saying what is wrong."""
+    # the record ZipFile itself reads (zip64's where there is one); None: no zip at all
+    record = zipfile._EndRecData(io.BytesIO(content))
+    if not record:
+        raise zipfile.BadZipFile("File is not a zip file")
+    listed, size = record[zipfile._ECD_ENTRIES_TOTAL], record[zipfile._ECD_SIZE]
+    most = max_members * _DIRECTORY_BYTES_PER_MEMBER
+    if listed > max_members or size > most:
+        raise ValueError(f"its directory lists {listed:,} members in {size:,} bytes; "
+                         f"allowed: at most {max_members} members in {most:,} bytes")
+    archive = zipfile.ZipFile(io.BytesIO(content))
+    try:
+        _check_members(archive.infolist(), max_members, max_unpacked)
+    except ValueError:
+        archive.close()
+        raise
+    return archive
+
+
+def _check_members(infos: list[zipfile.ZipInfo], max_members: int, max_unpacked: int
+                   ) -> None:
+    """A ValueError unless the entries are few, named once each and of bounded size."""
+    if len(infos) > max_members:
+        raise ValueError(f"it has {len(infos):,} members; allowed: at most {max_members}")
+    names = [info.filename for info in infos]
+    twice = next((name for name in names if names.count(name) > 1), None)
+    if twice is not None:
+        raise ValueError(f"it has two members named {shown(twice)}; allowed: each name once")
+    for info in infos:
+        if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
+            raise ValueError(f"its member {shown(info.filename)} is packed by method "
+                             f"{info.compress_type}; allowed: stored or deflated")
+        ratio = 1 if info.compress_type == zipfile.ZIP_STORED else _DEFLATE_RATIO
+        if info.file_size > info.compress_size * ratio + 1024:
+            raise ValueError(f"its member {shown(info.filename)} declares {info.file_size:,} "
+                             f"bytes, more than its {info.compress_size:,} packed bytes hold")
+    unpacked = sum(info.file_size for info in infos)
+    if unpacked > max_unpacked:
+        raise ValueError(f"it unpacks to {unpacked:,} bytes; allowed: at most "
+                         f"{max_unpacked:,}")
+
+
+def read_member(archive: zipfile.ZipFile, info: zipfile.ZipInfo) -> bytes:
+    """The bytes of ``archive``'s member ``info``, no more read than it declares and one; a
+    ValueError if it holds other than it declares (a declared size is never trusted)."""
+    with archive.open(info) as member:
+        data = member.read(info.file_size + 1)
+    if len(data) != info.file_size:
+        raise ValueError(f"its member {shown(info.filename)} holds {len(data):,} bytes, not "
+                         f"the {info.file_size:,} it declares")
+    return data

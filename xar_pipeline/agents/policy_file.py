@@ -6,6 +6,7 @@ this). The key/door and MiniGrid studies share it; each manifest says its env's 
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from xar_pipeline.agents.sb3 import (
     SpaceMismatch,
     check_policy_zip,
 )
-from xar_pipeline.errors import ManifestError
+from xar_pipeline.errors import ManifestError, shown
 
 
 @dataclass(frozen=True)
@@ -43,16 +44,27 @@ def read_policy(manifest, source: str) -> PolicyZip:
                             "with a policy trains nothing, so only training.eval_episodes "
                             "applies: remove the others")
     path = Path(manifest.policy.path)
-    if not path.is_file():
-        raise ManifestError(f"{source}: policy.path: got {str(path)!r}: no such file (a relative "
-                            f"path is read from the current directory, {Path.cwd()}); allowed: "
-                            "a zip that stable-baselines3's model.save wrote")
+    if _missing(path):
+        raise ManifestError(f"{source}: policy.path: got {shown(str(path))}: no such file (a "
+                            f"relative path is read from the current directory, {Path.cwd()}); "
+                            "allowed: a zip that stable-baselines3's model.save wrote")
     try:
         policy = PolicyZip.read(path)
         check_policy_zip(policy, manifest.policy.algorithm, *manifest.spaces())
     except ValueError as exc:
         raise policy_error(manifest, source, exc) from None
     return policy
+
+
+def _missing(path: Path) -> bool:
+    """Whether nothing is at ``path`` (a name too long, say, is for the read to tell)."""
+    try:
+        os.lstat(path)
+    except FileNotFoundError:
+        return True
+    except OSError:
+        return False
+    return False
 
 
 def policy_error(manifest, source: str, exc: ValueError) -> ManifestError:
@@ -64,4 +76,4 @@ def policy_error(manifest, source: str, exc: ValueError) -> ManifestError:
                f"set policy.algorithm to the one that trained it ({', '.join(ALGORITHMS)})")
     else:
         fix = "give policy.path a zip that stable-baselines3's model.save wrote"
-    return ManifestError(f"{source}: policy.path: {manifest.policy.path!r}: {exc}; {fix}")
+    return ManifestError(f"{source}: policy.path: {shown(manifest.policy.path)}: {exc}; {fix}")

@@ -13,7 +13,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from xar_pipeline._files import write_atomic
 from xar_pipeline.agents.ppo_config import PPOConfig
-from xar_pipeline.agents.sb3 import ActorCriticAgent, PolicyZip, custom_objects, reason
+from xar_pipeline.agents.sb3 import ActorCriticAgent, PolicyZip, load_model
 from xar_pipeline.envs.experience import Experience, ExperienceRecorder, merge_experience
 from xar_pipeline.errors import RunFolderError
 
@@ -53,23 +53,17 @@ class PPOAgent(ActorCriticAgent):
     @classmethod
     def load(cls, path: str | Path, observation_space: gym.Space,
              action_space: gym.Space) -> "PPOAgent":
-        """A saved model, for acting: its network weights and settings, never its pickled
-        entries. SB3 pickles the schedules, spaces and classes into the zip with cloudpickle;
-        unpickling runs whatever code a file names (a crafted zip could do anything), and a
-        pickled schedule names the module it was defined in, so it breaks when that module
-        moves. Every pickled entry is replaced instead (SB3's ``custom_objects``,
-        :func:`~xar_pipeline.agents.sb3.custom_objects`): the spaces by the env's, the classes
-        and schedules by SB3's own."""
+        """A saved model, for acting: read once and loaded as data from its counted members
+        (:func:`~xar_pipeline.agents.sb3.load_model`): its network weights and settings,
+        never its pickled entries (SB3 pickles schedules, spaces and classes with
+        cloudpickle, and unpickling runs whatever code a file names). A
+        :class:`RunFolderError` naming the file if it cannot be loaded."""
         try:
-            data = PolicyZip.read(path).data
-            custom = custom_objects(data, "ppo", observation_space, action_space)
-            return cls(PPO.load(path, device="cpu", custom_objects=custom))
-        # Any error: a damaged zip fails deep in zipfile, torch or SB3, each in its own way
-        # (EOFError, AssertionError, UnpicklingError, AttributeError, ...); all mean the same.
-        except Exception as exc:  # noqa: BLE001
-            raise RunFolderError(f"{path}: cannot load the saved policy ({reason(exc)}); "
-                                 "delete it and the training marker beside it to train "
-                                 "again") from None
+            return cls(load_model(PolicyZip.read(path), "ppo", observation_space,
+                                  action_space))
+        except ValueError as exc:
+            raise RunFolderError(f"{path}: cannot load the saved policy ({exc}); delete it and "
+                                 "the training marker beside it to train again") from None
 
 
 class RecordedVecEnv(DummyVecEnv):

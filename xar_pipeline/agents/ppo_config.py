@@ -17,7 +17,9 @@ MAX_PARAMETERS = 20_000_000
 MAX_ROLLOUT_BYTES = 2 * 2**30
 #: the float32 of one minibatch: batch_size x (its inputs + both networks' hidden units)
 MAX_ACTIVATIONS = 2**28
-MAX_LAYERS = 32  # each a torch module, called at every step
+#: the most hidden layers a net may have, a manifest's or a zip's (SB3's default has 2):
+#: 300,000 layers of width 1 are few weights, yet took 368 s and 4.2 GB to build
+MAX_LAYERS = 64
 
 
 @dataclass(frozen=True)

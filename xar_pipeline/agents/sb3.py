@@ -27,7 +27,9 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from xar_pipeline._files import MAX_JSON_DEPTH, json_depth, read_bounded
+from xar_pipeline._files import (MAX_JSON_DEPTH, json_depth, open_zip, read_bounded,
+                                 read_member)
+from xar_pipeline.agents.ppo_config import MAX_LAYERS
 from xar_pipeline.errors import clipped, shown
 
 #: the algorithms a policy may come from: name -> SB3's class name
@@ -47,13 +49,6 @@ MAX_DATA_BYTES = 4 * 1024**2
 #: an SB3 zip has six members (data, policy.pth, policy.optimizer.pth, pytorch_variables.pth,
 #: _stable_baselines3_version, system_info.txt); 1.6 million took 31 s and 1 GB to list
 MAX_MEMBERS = 16
-#: the most bytes a zip's directory may give each member it lists (SB3's need about 100)
-_DIRECTORY_BYTES_PER_MEMBER = 1024
-#: the most hidden layers each net a zip describes may have (SB3's default has 2): 300,000
-#: layers of width 1 are few weights, yet took 368 s and 4.2 GB to build
-MAX_LAYERS = 64
-#: deflate unpacks at most 1032 bytes of each byte it reads
-_DEFLATE_RATIO = 1032
 
 
 class AlgorithmMismatch(ValueError):
@@ -144,64 +139,6 @@ def _bounds(values: tuple[float, ...] | None) -> str:
         return "?"
     low, high = min(values), max(values)
     return f"{low:g}" if low == high else f"{low:g}~{high:g}"
-
-
-def open_zip(content: bytes, max_members: int, max_unpacked: int) -> zipfile.ZipFile:
-    """The zip archive ``content``, counted before anything is unpacked: its directory's size
-    before :mod:`zipfile` lists it, then every entry (a name given twice counts twice, and
-    is refused): at most ``max_members``, each stored or deflated, declaring at most
-    ``max_unpacked`` bytes in all and no more than its packed bytes can hold. A
-    :class:`zipfile.BadZipFile` for what is no zip, a ValueError saying what is wrong."""
-    # the record ZipFile itself reads (zip64's where there is one); None: no zip at all
-    record = zipfile._EndRecData(io.BytesIO(content))
-    if not record:
-        raise zipfile.BadZipFile("File is not a zip file")
-    listed, size = record[zipfile._ECD_ENTRIES_TOTAL], record[zipfile._ECD_SIZE]
-    most = max_members * _DIRECTORY_BYTES_PER_MEMBER
-    if listed > max_members or size > most:
-        raise ValueError(f"its directory lists {listed:,} members in {size:,} bytes; "
-                         f"allowed: at most {max_members} members in {most:,} bytes")
-    archive = zipfile.ZipFile(io.BytesIO(content))
-    try:
-        _check_members(archive.infolist(), max_members, max_unpacked)
-    except ValueError:
-        archive.close()
-        raise
-    return archive
-
-
-def _check_members(infos: list[zipfile.ZipInfo], max_members: int, max_unpacked: int
-                   ) -> None:
-    """A ValueError unless the entries are few, named once each and of bounded size."""
-    if len(infos) > max_members:
-        raise ValueError(f"it has {len(infos):,} members; allowed: at most {max_members}")
-    names = [info.filename for info in infos]
-    twice = next((name for name in names if names.count(name) > 1), None)
-    if twice is not None:
-        raise ValueError(f"it has two members named {shown(twice)}; allowed: each name once")
-    for info in infos:
-        if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
-            raise ValueError(f"its member {shown(info.filename)} is packed by method "
-                             f"{info.compress_type}; allowed: stored or deflated")
-        ratio = 1 if info.compress_type == zipfile.ZIP_STORED else _DEFLATE_RATIO
-        if info.file_size > info.compress_size * ratio + 1024:
-            raise ValueError(f"its member {shown(info.filename)} declares {info.file_size:,} "
-                             f"bytes, more than its {info.compress_size:,} packed bytes hold")
-    unpacked = sum(info.file_size for info in infos)
-    if unpacked > max_unpacked:
-        raise ValueError(f"it unpacks to {unpacked:,} bytes; allowed: at most "
-                         f"{max_unpacked:,}")
-
-
-def read_member(archive: zipfile.ZipFile, info: zipfile.ZipInfo) -> bytes:
-    """The bytes of ``archive``'s member ``info``, no more read than it declares and one; a
-    ValueError if it holds other than it declares (a declared size is never trusted)."""
-    with archive.open(info) as member:
-        data = member.read(info.file_size + 1)
-    if len(data) != info.file_size:
-        raise ValueError(f"its member {shown(info.filename)} holds {len(data):,} bytes, not "
-                         f"the {info.file_size:,} it declares")
-    return data
 
 
 def _settings(raw: bytes) -> dict:

@@ -203,17 +203,11 @@ def file_sha256(path: Path) -> str:
 
 
 def load_policy(world: World, path: Path) -> PPOAgent:
-    """The saved policy of a training in ``world`` (its spaces are the env's), read once and
-    loaded as data from its counted members (:func:`~xar_pipeline.agents.sb3.load_model`);
-    a :class:`RunFolderError` naming the file if it cannot be."""
+    """The saved policy of a training in ``world`` (its spaces are the env's); a
+    :class:`RunFolderError` naming the file if it cannot be loaded."""
     from xar_pipeline.agents.ppo import PPOAgent  # torch: only a run loads it
-    from xar_pipeline.agents.sb3 import PolicyZip, load_model
 
-    try:
-        return PPOAgent(load_model(PolicyZip.read(path), "ppo", *world.spaces()))
-    except ValueError as exc:
-        raise RunFolderError(f"{path}: cannot load the saved policy ({exc}); delete it and the "
-                             "training marker beside it to train again") from None
+    return PPOAgent.load(path, *world.spaces())
 
 
 def train(world: World, manifest, train_layouts: list, seed: int, check_seed: int):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from xar_pipeline._files import read_bounded, write_atomic
+from xar_pipeline._files import open_zip, read_bounded, write_atomic
 from xar_pipeline.envs.experience import Experience
 from xar_pipeline.errors import RunFolderError, shown
 from xar_pipeline.types import Transition
@@ -68,8 +68,6 @@ def load_experience(path: str | Path) -> Experience:
 
 def _arrays(content: bytes) -> dict[str, np.ndarray]:
     """The arrays of the ``.npz`` ``content``, each checked by its header first."""
-    from xar_pipeline.agents.sb3 import open_zip  # the zip checks a policy zip has too
-
     with open_zip(content, 2 * len(ARRAYS), MAX_UNPACKED_BYTES) as archive:
         arrays = {}
         for name, (kind, ndim) in ARRAYS.items():

@@ -153,8 +153,8 @@ def test_every_advertised_size_places_a_room_and_the_next_does_not():
      r"training\.batch_size: got 1,048,576: x \(9 inputs \+ net_arch \[128, 128\] twice, "
      r"policy and value\) = 546,308,096 floats per minibatch, 2\.04 GiB; allowed: at most "
      r"268,435,456 \(1 GiB; a smaller batch_size or narrower layers\)$"),
-    (manifest(training={"net_arch": [8] * 33}),
-     r"training\.net_arch: got 33 layers; allowed: at most 32$"),
+    (manifest(training={"net_arch": [8] * 65}),
+     r"training\.net_arch: got 65 layers; allowed: at most 64$"),
     (manifest(training={"eval_episodes": 10**9}),
      r"training\.eval_episodes: got 1000000000; allowed: from 1 to 100000 \(an evaluation keeps "
      r"every episode's return, and PPO's a random generator each\)"),
