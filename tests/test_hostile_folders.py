@@ -12,10 +12,11 @@ import json
 import os
 import shutil
 import tempfile
+from collections import Counter
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tests.fuzz import time_limit
@@ -68,13 +69,21 @@ def damage(run: Path, outside: Path, target: str, kind: str, payload: str) -> No
     """Put one kind of damage at ``run/target``."""
     path = run / target
     if kind == "id" or kind == "panel_path":
-        results = json.loads((run / "results.json").read_text())
+        results_file = run / "results.json"
+        if results_file.is_symlink() or not results_file.is_file():
+            return  # an earlier damage took it: nothing to edit (and a FIFO would block here)
+        try:
+            results = json.loads(results_file.read_text())
+        except ValueError:  # an earlier damage wrote hostile JSON there
+            return
+        if not isinstance(results, dict) or not results.get("scenarios"):
+            return
         scenario = results["scenarios"][0]
         if kind == "id":
             scenario["id"] = payload
         else:
             scenario["start_image"] = payload
-        (run / "results.json").write_text(json.dumps(results))
+        results_file.write_text(json.dumps(results))
         return
     path.parent.mkdir(parents=True, exist_ok=True)
     remove(path)
@@ -106,12 +115,17 @@ DAMAGE = st.one_of(
 )
 
 
+#: how each command ended, over the examples ("run refused": 3); the test checks both happen
+OUTCOMES: Counter[str] = Counter()
+
+
 def xar(*args) -> tuple[int, str]:
     """``xar ARGS`` in this process, in time; its exit status and standard error."""
     err = io.StringIO()
     with time_limit(120), contextlib.redirect_stderr(err), \
             contextlib.redirect_stdout(io.StringIO()):
         status = cli.main([str(a) for a in args])
+    OUTCOMES[f"{args[0]} {'done' if status == 0 else 'refused'}"] += 1
     return status, err.getvalue()
 
 
@@ -144,9 +158,18 @@ def served(run: Path) -> list[str]:
     return bodies
 
 
-@settings(max_examples=12, deadline=None, derandomize=True, database=None,
+@settings(max_examples=24, deadline=None, derandomize=True, database=None,
           report_multiple_bugs=False)
 @given(st.lists(DAMAGE, min_size=1, max_size=3))
+# the issue's reproductions, always tried (rows 2, 4 and 5), beside what hypothesis draws
+@example([("panels", "link_folder", "")])
+@example([("world_models", "link_folder", "")])
+@example([("ask", "link_folder", "")])
+@example([("ask/default/.lock", "link_file", "")])
+@example([(".xar-run.log", "hardlink", "")])
+@example([(".xar-run.log", "fifo", "")])
+@example([("results.json", "panel_path", "../outside/secret.txt")])
+@example([("results.json", "id", "../../outside/owned")])
 def test_a_damaged_run_folder_changes_nothing_outside_and_fails_in_one_line(tiny_run, damages):
     with tempfile.TemporaryDirectory() as temp:
         root = Path(temp)
@@ -154,6 +177,7 @@ def test_a_damaged_run_folder_changes_nothing_outside_and_fails_in_one_line(tiny
         run = shutil.copytree(tiny_run, root / "run", symlinks=True)
         status, err = xar("ask", run, QUESTION)  # an ask session to damage
         assert status == 0, err
+        OUTCOMES["ask done"] -= 1  # not a command on a damaged folder
         for target, kind, payload in damages:
             damage(run, outside, target, kind, payload)
         before = tree_hashes(outside)
@@ -168,3 +192,11 @@ def test_a_damaged_run_folder_changes_nothing_outside_and_fails_in_one_line(tiny
         assert not any(SECRET in path.read_text(errors="replace")
                        for path in (root / "study").rglob("*") if path.is_file()
                        and not path.is_symlink())
+
+
+def test_zz_the_damage_made_commands_both_succeed_and_refuse():
+    """Not vacuous: over the examples, each command both finished and refused (a damage that
+    xar repairs, one it must refuse). ``-s`` prints the counts."""
+    print(dict(sorted(OUTCOMES.items())))
+    for command in ("ask", "study", "run"):
+        assert OUTCOMES[f"{command} done"] and OUTCOMES[f"{command} refused"], OUTCOMES
