@@ -17,7 +17,7 @@ from xar_pipeline.agents.sb3 import (
     SpaceMismatch,
     check_policy_zip,
 )
-from xar_pipeline.errors import ManifestError, shown
+from xar_pipeline.errors import ManifestError
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ def read_policy(manifest, source: str) -> PolicyZip:
                             "applies: remove the others")
     path = Path(manifest.policy.path)
     if _missing(path):
-        raise ManifestError(f"{source}: policy.path: got {shown(str(path))}: no such file (a "
+        raise ManifestError(f"{source}: policy.path: got {str(path)!r}: no such file (a "
                             f"relative path is read from the current directory, {Path.cwd()}); "
                             "allowed: a zip that stable-baselines3's model.save wrote")
     try:
@@ -76,4 +76,4 @@ def policy_error(manifest, source: str, exc: ValueError) -> ManifestError:
                f"set policy.algorithm to the one that trained it ({', '.join(ALGORITHMS)})")
     else:
         fix = "give policy.path a zip that stable-baselines3's model.save wrote"
-    return ManifestError(f"{source}: policy.path: {shown(manifest.policy.path)}: {exc}; {fix}")
+    return ManifestError(f"{source}: policy.path: {manifest.policy.path!r}: {exc}; {fix}")
