@@ -372,7 +372,7 @@ def test_a_failing_run_is_reported_and_the_others_go_on(cluster_sweeps):
     failed = [line for line in done.stdout.splitlines() if line.startswith("failed: ")]
     assert len(failed) == 1, done.stdout
     assert failed[0].startswith(f"failed: seed-4: RunFolderError: {out / 'seed-4'}: holds 1 "
-                                "entries (e.g. 'notes.txt') but no xar-run.json, so it is not "
+                                "entry (e.g. 'notes.txt') but no xar-run.json, so it is not "
                                 "an xar run folder"), failed[0]
     assert failed[0].endswith(f"(its log: {out / 'logs' / 'seed-4'}.log)")
     assert "failed after 2 tries: seed-4: RunFolderError" in done.stderr
