@@ -156,3 +156,21 @@ def test_compare_lists_differences(tiny_run):
     lines = done.stdout.splitlines()
     assert len(lines) == wm["n_differences"]
     assert f"{len(lines)} transitions differ" in done.stderr
+
+
+def test_a_run_whose_agent_did_not_learn_says_so_everywhere(tiny_run):
+    """The tiny budget's agent succeeds in 20 % of held-out rooms: results.json, the report's
+    top, the CLI's last line and every sentence say it did not learn the task."""
+    _, out, done = tiny_run
+    results = json.loads((out / "results.json").read_text())
+    policy = results["policy"]
+    assert policy["learned"] is False and policy["learned_at"] == 0.95
+    assert policy["success_rate"] < 0.95
+    caveat = (f"I have not learned this task: I reach the goal in {policy['success_rate']:.0%} "
+              "of the rooms I was not trained in")
+    assert done.stdout.strip().splitlines()[-1].startswith(f"warning: {caveat}")
+    report = (out / "report.html").read_text()
+    assert report.index('<p class="banner">I have not learned this task') < report.index(
+        "<table")
+    sentences = [c["text"] for s in results["scenarios"] for c in s["conditions"].values()]
+    assert sentences and all(text.startswith(caveat) for text in sentences)

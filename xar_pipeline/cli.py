@@ -190,6 +190,8 @@ def _run(args) -> int:
     for line in result.summary:
         print(line)
     print(f"wrote {result.out_dir / 'results.json'}")
+    if result.warning is not None:  # last, where a person looks: an agent that did not learn
+        print(f"warning: {result.warning}")
     return 0
 
 

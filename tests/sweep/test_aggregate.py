@@ -276,8 +276,24 @@ def test_a_sweep_with_no_finished_run(tmp_path):
     manifest = write_tiny(tmp_path / "tiny.yaml")
     jobs = plan_sweep(manifest, [0], [], tmp_path / "sweep")
     summary = aggregate(tmp_path / "sweep", jobs, {"seed-0": "boom"})
-    assert summary == {"runs": 1, "finished": 0, "failed": {"seed-0": "boom"},
-                       "settings": {"default": {"setting": {}, "runs": [],
-                                                "missing": ["seed-0"], "metrics": {}}}}
+    assert summary == {"runs": 1, "finished": 0, "not_learned": 0, "failed": {"seed-0": "boom"},
+                       "settings": {"default": {"setting": {}, "runs": [], "missing": ["seed-0"],
+                                                "not_learned": [], "metrics": {}}}}
     page = (tmp_path / "sweep" / "sweep.html").read_text()
     assert "0 of 1 runs finished" in page and "data:image/png" not in page
+
+
+def test_runs_whose_agent_did_not_learn_are_counted_apart(tmp_path):
+    manifest = write_tiny(tmp_path / "tiny.yaml")
+    jobs = plan_sweep(manifest, [0, 1, 2], [], tmp_path / "sweep")
+    for job, learned in zip(jobs, [True, False, None]):  # None: a run of an older xar
+        job.folder.mkdir(parents=True)
+        policy = {"success_rate": 0.99 if learned is not False else 0.2,
+                  **({} if learned is None else {"learned": learned})}
+        (job.folder / "results.json").write_text(json.dumps(
+            {"policy": policy, "manifest": job.manifest, "xar_version": __version__}))
+    summary = aggregate(tmp_path / "sweep", jobs)
+    assert summary["finished"] == 3 and summary["not_learned"] == 1
+    assert summary["settings"]["default"]["not_learned"] == ["seed-1"]
+    page = (tmp_path / "sweep" / "sweep.html").read_text()
+    assert "3 of 3 runs finished, 1 of them with an agent that did not learn" in page

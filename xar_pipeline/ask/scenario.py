@@ -47,6 +47,7 @@ from xar_pipeline.scenario.pipeline import (
     RoomWorldModels,
     UserEstimate,
     explain_conditions,
+    not_learned,
     plan_or_warn,
 )
 from xar_pipeline.settings import process_settings
@@ -152,6 +153,9 @@ class ScenarioAsker:
         self._learned: dict[str, Any] = {}
         self._ideal: dict[str, Any] = {}
         self._entries = value_at(results, ("world_models",), dict, where, AskError, {})
+        #: what opens every sentence of a run whose agent did not learn its task, or None
+        self.caveat = _caveat(value_at(results, ("policy",), dict, where, AskError, {}),
+                              f"{where}: policy")
 
     # -- what the ask page draws -------------------------------------------------------------
 
@@ -218,7 +222,7 @@ class ScenarioAsker:
             explained = explain_conditions(
                 self.world, room, scenes, models, None if user is None else user[0],
                 spec.locations, self.run, folder,
-                derive(self.seeds["present"], self.scenarios.index(spec.id)))
+                derive(self.seeds["present"], self.scenarios.index(spec.id)), self.caveat)
             # written last: a question the robot could not answer is not part of the session
             write_json(self.run / ASK_FOLDER / session / SESSION_FILE, {"questions": [
                 *earlier, {"text": question.text, "scenario": spec.id}]})
@@ -352,6 +356,16 @@ def _one_at_a_time(run: Path, session: str) -> Iterator[None]:
             yield
         finally:
             os.close(lock)  # and the lock with it
+
+
+def _caveat(policy: dict, where: str) -> str | None:
+    """:func:`~xar_pipeline.scenario.pipeline.not_learned` of the run's ``policy`` record (a
+    run of an older xar, without ``learned``, is taken for one whose agent learned)."""
+    if typed(policy.get("learned", True), bool, f"{where}.learned", AskError):
+        return None
+    for key in ("success_rate", "learned_at"):
+        typed(policy.get(key), (int, float), f"{where}.{key}", AskError)
+    return not_learned(policy)
 
 
 def _algorithm(policy: dict | None, where: Path) -> str:

@@ -33,6 +33,8 @@ table.cards { table-layout: fixed; width: 100%; border-spacing: .6em; border-col
 table.cards > tbody > tr > td { border: 1px solid #ddd; border-radius: 4px; width: 33%; }
 table.cards h3 { font-size: 1em; margin-top: .3em; }
 .note { color: #555; font-size: .9em; }
+.banner { background: #fdecea; border: 2px solid #b3261e; border-radius: 4px; padding: .6em;
+          font-weight: bold; }
 """
 
 

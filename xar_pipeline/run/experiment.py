@@ -19,6 +19,8 @@ class RunResult:
     #: the key/door and MiniGrid studies' typed results of each scenario
     #: (:class:`~xar_pipeline.studies.keydoor.results.ScenarioResult`), as results.json has them
     scenarios: tuple = ()
+    #: the CLI's last line where the run's agent did not learn its task, else None
+    warning: str | None = None
 
 
 def run_experiment(manifest: Any, out_dir: str | Path, log=print, force: bool = False

@@ -2,7 +2,7 @@
 results (:mod:`~xar_pipeline.scenario.results`) and their report sections
 (:mod:`~xar_pipeline.scenario.report`)."""
 
-from xar_pipeline.scenario.pipeline import explain_scenarios, policy_success
+from xar_pipeline.scenario.pipeline import explain_scenarios, not_learned, policy_success
 from xar_pipeline.scenario.results import (
     ConditionResult,
     MapEstimate,
@@ -11,4 +11,4 @@ from xar_pipeline.scenario.results import (
 )
 
 __all__ = ["ConditionResult", "MapEstimate", "ScenarioResult", "UserModelResult",
-           "explain_scenarios", "policy_success"]
+           "explain_scenarios", "not_learned", "policy_success"]

@@ -40,16 +40,35 @@ if TYPE_CHECKING:
     from xar_pipeline.world import Layout, UserMaps, World
 
 
+#: the held-out success (sampling, as the agent acts) of an agent that learned its task: below
+#: it, every explanation of the run is marked as that of an agent that did not (README)
+LEARNED_AT = 0.95
+
+
 def policy_success(world: World, agent, layouts: Sequence, episodes: int, seed: int) -> dict:
     """Success and mean return on ``layouts``: sampling its actions (as the agent acts, the
-    paper's probabilistic policy, which every later stage uses) and greedily."""
+    paper's probabilistic policy, which every later stage uses) and greedily; ``learned``:
+    whether the sampling success reaches :data:`LEARNED_AT`."""
     sampled, greedy = (
         evaluate_policy(agent, lambda n: world.make_rollouts(layouts, n), layouts, episodes,
                         seed, deterministic=deterministic)
         for deterministic in (False, True))
     return {"success_rate": sampled.success_rate, "mean_return": sampled.mean_return,
             "n_episodes": sampled.n_episodes, "n_layouts": sampled.n_layouts,
-            "greedy": {"success_rate": greedy.success_rate, "mean_return": greedy.mean_return}}
+            "greedy": {"success_rate": greedy.success_rate, "mean_return": greedy.mean_return},
+            "learned": sampled.success_rate >= LEARNED_AT, "learned_at": LEARNED_AT}
+
+
+def not_learned(policy: dict) -> str | None:
+    """What a run whose agent did not learn its task says first, in the robot's voice, before
+    each sentence and atop the report (None for an agent that learned): ``policy`` is
+    :func:`policy_success`'s record, as results.json keeps it."""
+    if policy.get("learned", True):
+        return None
+    return (f"I have not learned this task: I reach the goal in "
+            f"{policy['success_rate']:.0%} of the rooms I was not trained in (a robot that has "
+            f"learned it: at least {policy['learned_at']:.0%}), so what follows explains a "
+            "robot that usually fails.")
 
 
 @dataclass(frozen=True)
@@ -73,12 +92,13 @@ class UserEstimate:
 
 
 def explain_scenarios(world: World, manifest, agent, experience, out: Path, seeds: Seeds,
-                      timings: Timings, log: Callable[[str], Any] = print
+                      timings: Timings, log: Callable[[str], Any] = print,
+                      caveat: str | None = None
                       ) -> tuple[list[ScenarioResult], RoomWorldModels]:
     """Stages 1-4 above for every scenario of ``manifest``, timed into ``timings``.
 
     ``seeds`` are the study's, with at least ``explore``, ``user_model``, ``importance`` and
-    ``present``."""
+    ``present``; ``caveat`` (:func:`not_learned`) opens every condition's sentence."""
     layouts = {s.id: world.scenario_layout(s) for s in manifest.scenarios}
     rooms = {sid: world.room(layout) for sid, layout in layouts.items()}
     with timings.stage("world_models"):
@@ -100,7 +120,7 @@ def explain_scenarios(world: World, manifest, agent, experience, out: Path, seed
         conditions = {
             s.id: explain_conditions(world, rooms[s.id], scenes[s.id], models, users.get(s.id),
                                      s.locations, out, out / "panels" / s.id,
-                                     derive(seeds["present"], i))
+                                     derive(seeds["present"], i), caveat)
             for i, s in enumerate(manifest.scenarios) if scenes.get(s.id)}
     results = [ScenarioResult(
         s.id, layouts[s.id], rooms[s.id].layout_id,
@@ -110,6 +130,11 @@ def explain_scenarios(world: World, manifest, agent, experience, out: Path, seed
         tuple(scenes[s.id]) if s.id in scenes else None, conditions.get(s.id))
         for s in manifest.scenarios]
     return results, models
+
+
+def marked(sentence: str, caveat: str | None) -> str:
+    """``sentence``, opened by ``caveat`` where there is one."""
+    return sentence if caveat is None else f"{caveat} {sentence}"
 
 
 def room_world_models(world: World, manifest, agent, experience, rooms: dict, out: Path,
@@ -181,11 +206,11 @@ def scenario_scenes(world: World, importance, agent, layout: Layout, ideal: Worl
 
 
 def explain_conditions(world: World, room, scenes: Sequence[Scene], models: RoomWorldModels,
-                       user: UserEstimate | None, locations, out: Path, folder: Path, seed: int
-                       ) -> dict[str, ConditionResult]:
+                       user: UserEstimate | None, locations, out: Path, folder: Path, seed: int,
+                       caveat: str | None = None) -> dict[str, ConditionResult]:
     """Each condition's explanation of one scenario, in words and panels (under ``folder``,
     named relative to the run folder ``out``); the user's map is the candidate the estimate
-    picked, seen as the agent would see it."""
+    picked, seen as the agent would see it. ``caveat`` opens every sentence."""
     user_view = None if user is None else user.maps.view(user.index)
     moved = None if user is None else user.maps.moved(user.index)
     explanations = explain_scenario(
@@ -193,7 +218,7 @@ def explain_conditions(world: World, room, scenes: Sequence[Scene], models: Room
         ModelView.seen(models.ideal[room.layout_id], world.view(room)), user_view, locations,
         folder,
         seed, moved, depiction=world)
-    return {name: ConditionResult(choice, explanation.text,
+    return {name: ConditionResult(choice, marked(explanation.text, caveat),
                                   tuple(str(p.relative_to(out)) for p in explanation.panel_paths),
                                   explanation.crossed)
             for name, (explanation, choice) in explanations.items()}

@@ -39,12 +39,15 @@ USER_MODEL_METHODS = (("cav", "Graph2Vec + CAV (the paper's)"),
 
 def write_scenario_report(out: Path, name: str, overview: Sequence[str],
                           timings: Mapping[str, float], scenarios: Sequence[ScenarioResult],
-                          evaluation: Evaluation | None, note: str) -> Path:
-    """``out/report.html``: the ``overview`` blocks (the study's paragraphs on its world and
-    policy), the stage timings, ``note`` (what the panels show), then every scenario and
-    the simulated observers' tables."""
+                          evaluation: Evaluation | None, note: str,
+                          caveat: str | None = None) -> Path:
+    """``out/report.html``: ``caveat`` first, as a banner (an agent that did not learn its
+    task), the ``overview`` blocks (the study's paragraphs on its world and policy), the
+    stage timings, ``note`` (what the panels show), then every scenario and the simulated
+    observers' tables."""
+    banner = () if caveat is None else (paragraph(caveat, "banner"),)
     sections = [Section("Overview", [
-        *overview, table(["stage", "seconds"], [(k, float(v)) for k, v in timings.items()], 2),
+        *banner, *overview, table(["stage", "seconds"], [(k, float(v)) for k, v in timings.items()], 2),
         paragraph(note, "note")])]
     for scenario in scenarios:
         sections.extend(scenario_sections(scenario, out))

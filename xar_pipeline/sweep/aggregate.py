@@ -131,12 +131,15 @@ def aggregate(out: Path, jobs: Sequence, failures: Mapping[str, str] | None = No
     settings: dict[str, dict] = {}
     for job in jobs:
         entry = settings.setdefault(job.setting.name, {
-            "setting": dict(job.setting.values), "runs": [], "missing": [], "metrics": {}})
+            "setting": dict(job.setting.values), "runs": [], "missing": [], "not_learned": [],
+            "metrics": {}})
         results = job.results()
         if results is None:
             entry["missing"].append(job.name)
             continue
         entry["runs"].append(job.name)
+        if _mapping(results.get("policy")).get("learned") is False:
+            entry["not_learned"].append(job.name)
         for group, figures in run_metrics(results).items():
             for name, value in figures.items():
                 entry["metrics"].setdefault(group, {}).setdefault(name, []).append(value)
@@ -145,6 +148,7 @@ def aggregate(out: Path, jobs: Sequence, failures: Mapping[str, str] | None = No
                                     for name, values in figures.items()}
                             for group, figures in entry["metrics"].items()}
     summary = {"runs": len(jobs), "finished": sum(len(e["runs"]) for e in settings.values()),
+               "not_learned": sum(len(e["not_learned"]) for e in settings.values()),
                "failed": dict(failures or {}), "settings": settings}
     write_json(out / SWEEP_JSON, summary)
     write_report(out / SWEEP_HTML, f"xar sweep: {out.name}", _sections(out, summary))
@@ -171,13 +175,16 @@ def is_share(group: str, name: str) -> bool:
 def _sections(out: Path, summary: dict) -> list[Section]:
     settings = summary["settings"]
     names = list(settings)
-    intro = [paragraph(f"{summary['finished']} of {summary['runs']} runs finished; each "
-                       "figure is the mean across seeds with its 95 % t interval.")]
+    intro = [paragraph(f"{summary['finished']} of {summary['runs']} runs finished, "
+                       f"{summary['not_learned']} of them with an agent that did not learn its "
+                       "task (held-out success under 95 %, sampling); each figure is the mean "
+                       "across seeds with its 95 % t interval.")]
     for job, error in summary["failed"].items():
         intro.append(paragraph(f"failed: {job}: {error}", "note"))
     sections = [Section("Runs", intro + [table(
-        ["setting", "seeds finished", "missing"],
-        [[name, len(e["runs"]), ", ".join(e["missing"]) or "-"] for name, e in settings.items()])])]
+        ["setting", "seeds finished", "did not learn", "missing"],
+        [[name, len(e["runs"]), ", ".join(e["not_learned"]) or "-", ", ".join(e["missing"]) or "-"]
+         for name, e in settings.items()])])]
     groups = list(dict.fromkeys(g for e in settings.values() for g in e["metrics"]))
     for number, group in enumerate(groups):
         figures = list(dict.fromkeys(f for e in settings.values()

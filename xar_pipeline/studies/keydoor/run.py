@@ -25,7 +25,7 @@ from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.run.training import policy_record, trained_agent
-from xar_pipeline.scenario import explain_scenarios, policy_success
+from xar_pipeline.scenario import explain_scenarios, not_learned, policy_success
 from xar_pipeline.scenario.observe import observe
 from xar_pipeline.scenario.report import write_scenario_report
 from xar_pipeline.studies.keydoor.manifest import Manifest
@@ -50,8 +50,9 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
         policy = policy_success(world, agent, held_out, manifest.training.eval_episodes,
                                 seeds["evaluate"])
     # 4. World models, user models, importance and the six conditions of every scenario.
+    caveat = not_learned(policy)  # every sentence says so, of an agent that did not learn
     scenarios, models = explain_scenarios(world, manifest, agent, experience, out, seeds,
-                                          timings, log)
+                                          timings, log, caveat)
     # 5. Simulated observers: which map is the robot's, after each condition's explanation?
     evaluation = observe(world, manifest.evaluation, scenarios, models, seeds, timings)
     # 6. results.json, in the keys of the run-folder contract, and report.html.
@@ -68,8 +69,8 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
                           "Panels show only what a scene is about; tinted cells are where "
                           "that change is possible in the robot's learned world model; a red "
                           "cross marks a key or door that the user's map has and the robot's "
-                          "model of the room does not.")
+                          "model of the room does not.", caveat)
     summary = (f"success rate on {policy['n_layouts']} held-out layouts: "
                f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
                f"greedy: {policy['greedy']['success_rate']:.1%}",)
-    return RunResult(out, results, summary, tuple(scenarios))
+    return RunResult(out, results, summary, tuple(scenarios), caveat)

@@ -30,7 +30,7 @@ from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
 from xar_pipeline.run.training import policy_record, trained_agent
-from xar_pipeline.scenario import explain_scenarios, policy_success
+from xar_pipeline.scenario import explain_scenarios, not_learned, policy_success
 from xar_pipeline.scenario.observe import observe
 from xar_pipeline.scenario.report import write_scenario_report
 from xar_pipeline.studies.minigrid.manifest import MiniGridManifest
@@ -57,8 +57,9 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
     with timings.stage("evaluate"):
         policy = evaluate(world, agent, train_layouts, held_out, seeds["evaluate"])
     # 4. World models, user models, importance and the six conditions of every scenario.
+    caveat = not_learned(policy)  # every sentence says so, of an agent that did not learn
     scenarios, models = explain_scenarios(world, manifest, agent, experience, out, seeds,
-                                          timings, log)
+                                          timings, log, caveat)
     # 5. Simulated observers: which map is the robot's, after each condition's explanation?
     evaluation = observe(world, manifest.evaluation, scenarios, models, seeds, timings)
     # 6. results.json and report.html.
@@ -69,7 +70,7 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
             **({"evaluation": evaluation.to_dict()} if evaluation is not None else {})}
     results = write_results(out, manifest, timings, body)
     write_scenario_report(out, manifest.name, overview(manifest.env.name, body["policy"]),
-                          timings, scenarios, evaluation, PANELS_NOTE)
+                          timings, scenarios, evaluation, PANELS_NOTE, caveat)
     new = policy["new_layouts"]
     summary = (f"success rate on {policy['n_layouts']} held-out env seeds: "
                f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
@@ -78,7 +79,7 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
                f"on the {new['n_layouts']} of them whose layout was never trained on: "
                + (f"{new['success_rate']:.1%}, greedy {new['greedy']['success_rate']:.1%}"
                   if new["n_layouts"] else "none"))
-    return RunResult(out, results, summary, tuple(scenarios))
+    return RunResult(out, results, summary, tuple(scenarios), caveat)
 
 
 def evaluate(world: MiniGridWorld, agent, train_layouts: list[MiniGridLayout],
