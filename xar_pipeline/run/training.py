@@ -35,7 +35,7 @@ from xar_pipeline.agents import evaluate_policy, sb3
 from xar_pipeline.agents.policy_file import policy_error, read_policy
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.run.folder import keep
-from xar_pipeline.run.seeds import Seeds
+from xar_pipeline.run.seeds import Seeds, derive
 from xar_pipeline.world_model import load_experience, record, save_experience
 
 if TYPE_CHECKING:
@@ -53,8 +53,9 @@ TRAINING_FILES = (POLICY_FILE, EXPERIENCE_FILE)
 MAX_FILE_BYTES = {POLICY_FILE: sb3.MAX_FILE_BYTES, EXPERIENCE_FILE: record.MAX_FILE_BYTES}
 #: the marker's format, part of the fingerprint: 2 records the files' SHA-256, so a marker
 #: of an older xar (none) reads as another training, and the run trains again; 3: PPO no
-#: longer divides MiniGrid's image codes by 255, so an egocentric training before it is another
-MARKER_FORMAT = 3
+#: longer divides MiniGrid's image codes by 255, so an egocentric training before it is another;
+#: 4: a stalled training is started again (train), and the marker lists the attempts
+MARKER_FORMAT = 4
 #: the largest marker read back: one of a long training with a check every few steps is a
 #: few MB (each check about 50 bytes)
 MAX_MARKER_BYTES = 16 * 1024**2
@@ -118,7 +119,8 @@ def policy_record(training_log: dict) -> dict:
     record = {"timesteps": training_log["timesteps"], "path": POLICY_FILE}
     if "source" in training_log:
         return {**record, "source": training_log["source"]}
-    return {**record, "checks": training_log["checks"]}
+    return {**record, "checks": training_log["checks"],
+            "attempts": training_log.get("attempts", [])}
 
 
 def training_fingerprint(manifest, train_layouts: list) -> str:
@@ -210,37 +212,74 @@ def load_policy(world: World, path: Path) -> PPOAgent:
     return PPOAgent.load(path, *world.spaces())
 
 
-def train(world: World, manifest, train_layouts: list, seed: int, check_seed: int):
-    """Train PPO on ``train_layouts`` until it succeeds often enough there, or the budget ends.
+#: A training that stalls is started again: if the sampling policy succeeds in under
+#: STALL_BELOW of its check episodes at each of the first STALL_CHECKS checks, PPO has found no
+#: reward to learn from, and the attempt is dropped for a new one whose seed derives from the
+#: run's; at most MAX_ATTEMPTS in all. Chosen on paper.yaml's seeds 0-9 (README, Robustness):
+#: seed 1 succeeded in 0 % at each of 9 checks (to 368k steps); of the nine others the slowest,
+#: seed 0, was at 0-1 % for 3 checks and at 66 % by the 4th; 5 checks leave one to spare.
+STALL_CHECKS = 5
+STALL_BELOW = 0.05
+MAX_ATTEMPTS = 4
 
-    Returns the agent, the experience recorded in every env copy, and a log of the checks.
+
+def train(world: World, manifest, train_layouts: list, seed: int, check_seed: int):
+    """Train PPO on ``train_layouts`` until it succeeds often enough there, or the budget ends;
+    a training that stalls is started again with a derived seed (:data:`STALL_CHECKS`).
+
+    Returns the agent, the experience recorded in every env copy of the attempt kept (the
+    policy's own), and a log of the checks and attempts.
     """
+    started, attempts = time.perf_counter(), []
+    for attempt in range(MAX_ATTEMPTS):
+        attempt_seed = seed if attempt == 0 else derive(seed, attempt)
+        agent, vec, log = _attempt(world, manifest, train_layouts, attempt_seed, check_seed)
+        attempts.append({"seed": attempt_seed, "timesteps": agent.timesteps,
+                         "stalled": log["stalled"]})
+        if not log["stalled"]:
+            break
+    log = {"timesteps": agent.timesteps, "checks": log["checks"], "attempts": attempts,
+           "seconds": time.perf_counter() - started,
+           "seconds_checking": log["seconds_checking"]}
+    return agent, vec.experience, log
+
+
+def _attempt(world: World, manifest, train_layouts: list, seed: int, check_seed: int):
+    """One training from ``seed``: the agent, its env (with the experience) and a log of its
+    checks, and whether it stalled."""
     cfg = manifest.training
     from xar_pipeline.agents.ppo import PPOAgent  # torch: a run only
 
     vec = world.make_vec_env(train_layouts, cfg.n_envs)  # it records every transition
     vec.seed(seed)
     agent = PPOAgent.create(vec, cfg, seed)
-    checks, started, seconds_checking = [], time.perf_counter(), 0.0
+    checks, seconds_checking, stalled = [], 0.0, False
+
+    def success(deterministic: bool) -> float:
+        return evaluate_policy(agent, lambda n: world.make_rollouts(train_layouts, n),
+                               train_layouts, cfg.check_episodes, check_seed,
+                               deterministic=deterministic).success_rate
 
     def on_step(timesteps: int) -> bool:
         """Advance the bar; every ``check_every`` steps, check and maybe stop."""
-        nonlocal seconds_checking
+        nonlocal seconds_checking, stalled
         bar.update(timesteps - bar.n)
         if timesteps < (len(checks) + 1) * cfg.check_every:
             return True
         check_started = time.perf_counter()
         # Greedy: a sampling policy reaches the goal long before it goes there directly.
-        check = evaluate_policy(agent, lambda n: world.make_rollouts(train_layouts, n),
-                                train_layouts, cfg.check_episodes, check_seed)
+        check = {"timesteps": timesteps, "success_rate": success(True)}
+        if len(checks) < STALL_CHECKS:  # the sampling policy: does it find the reward at all?
+            check["sampling_success_rate"] = success(False)
+        checks.append(check)
         seconds_checking += time.perf_counter() - check_started
-        checks.append({"timesteps": timesteps, "success_rate": check.success_rate})
-        bar.set_postfix(success=f"{check.success_rate:.2f}")
-        return check.success_rate < cfg.stop_at_success
+        bar.set_postfix(success=f"{check['success_rate']:.2f}")
+        stalled = len(checks) == STALL_CHECKS and all(
+            c["sampling_success_rate"] < STALL_BELOW for c in checks)
+        return check["success_rate"] < cfg.stop_at_success and not stalled
 
-    with tqdm(total=cfg.total_timesteps, desc="train PPO", unit="step", file=sys.stderr,
-              disable=None, mininterval=1.0) as bar:
+    with tqdm(total=cfg.total_timesteps, desc=f"train PPO (seed {seed})", unit="step",
+              file=sys.stderr, disable=None, mininterval=1.0) as bar:
         agent.learn(cfg.total_timesteps, on_step)
-    log = {"timesteps": agent.timesteps, "checks": checks,
-           "seconds": time.perf_counter() - started, "seconds_checking": seconds_checking}
-    return agent, vec.experience, log
+    return agent, vec, {"checks": checks, "seconds_checking": seconds_checking,
+                        "stalled": stalled}
