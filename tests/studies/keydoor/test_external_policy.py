@@ -102,6 +102,7 @@ def test_the_training_log_says_where_the_policy_came_from(elsewhere, tmp_path):
         "path": str(elsewhere["ppo"]), "algorithm": "ppo",
         "sha256": hashlib.sha256(elsewhere["ppo"].read_bytes()).hexdigest()}}
     assert policy_record({"timesteps": 9, "checks": []}) == {"timesteps": 9, "checks": [],
+                                                            "attempts": [],
                                                             "path": POLICY_FILE}
 
 
