@@ -19,6 +19,7 @@ from xar_pipeline import explain
 from xar_pipeline.errors import ManifestError
 from xar_pipeline.run import parse_manifest
 from xar_pipeline.run.training import TRAINING_MARKER
+from xar_pipeline.scenario.pipeline import marked, not_learned
 from xar_pipeline.present.conditions import CONDITIONS
 
 SCRIPT = Path(__file__).parents[3] / "docs" / "train_elsewhere.py"
@@ -115,8 +116,10 @@ def test_the_users_map_is_estimated_and_the_conditions_compare_with_it(explained
     assert conditions["compwm"]["reason"] != "the scenario has no user model (no queries)"
     # wmimp's scene is the step onto the goal, which the user believes elsewhere: said and
     # crossed where the user believes it, the one difference between the two maps
-    assert conditions["wmimp"]["text"] == ("I am going to reach the goal at location A "
-                                           "because there is no goal at (1,1) now.")
+    # (opened by what an agent that did not learn its task says first, where it did not)
+    assert conditions["wmimp"]["text"] == marked("I am going to reach the goal at location A "
+                                                 "because there is no goal at (1,1) now.",
+                                                 not_learned(results["policy"]))
     assert conditions["wmimp"]["crossed"] == [[1, 1]]
 
 
