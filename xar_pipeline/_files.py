@@ -46,7 +46,9 @@ def write_atomic(path: str | Path, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it into place.
 
     The temporary name keeps the suffix of ``path``, so libraries that append or check a
-    suffix (SB3 adds ``.zip``) write where we expect.
+    suffix (SB3 adds ``.zip``) write where we expect. Its folders are made by
+    :func:`make_folders` (never through a link below a :func:`confined_to` root); a failure
+    of the disk or the folder is a :class:`FileWriteError` naming ``path``.
     """
     path = Path(path)
     note_written(path)  # before the file exists: a run killed after the rename still knows it
