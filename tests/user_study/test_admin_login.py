@@ -96,7 +96,9 @@ def test_the_one_time_link_sets_the_cookie_and_works_once(client, app, study):
 
 
 def test_a_wrong_or_made_up_cookie_is_refused(client, study):
-    for value in ("", "x", admin_cookie(Study(study))[:-1] + "0", token_of(study)):
+    right = admin_cookie(Study(study))
+    one_off = right[:-1] + ("1" if right[-1] == "0" else "0")  # never the right one by chance
+    for value in ("", "x", one_off, token_of(study)):
         client.cookies.set(ADMIN_COOKIE, value)
         assert_refused(client.get(admin(study)))
     client.cookies.set(ADMIN_COOKIE, admin_cookie(Study(study)))
