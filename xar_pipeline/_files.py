@@ -14,6 +14,7 @@ it. The few files xar appends to or locks (a journal, a lock) are opened by
 
 from __future__ import annotations
 
+import fcntl
 import io
 import json
 import os
@@ -103,6 +104,23 @@ def make_folders(folder: str | Path) -> Path:
             raise LinkError(f"{where}: {_kind(mode)}, where xar writes a folder of its own; "
                             "allowed: a plain folder (move it away)")
     return folder
+
+
+@contextmanager
+def folder_lock(folder: str | Path, busy: Exception) -> Iterator[None]:
+    """``folder`` for this process alone while the block runs (a run folder, a sweep's):
+    ``busy`` is raised if another process holds it. The lock is on the folder itself, so it
+    leaves no file behind and goes with the process, however it ends; an OSError if the
+    folder cannot be opened."""
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise busy from None
+        yield
+    finally:
+        os.close(fd)  # and the lock with it
 
 
 def open_owned(path: str | Path, flags: int, error: type[Exception]) -> int:

@@ -22,13 +22,7 @@ from xar_pipeline.ask.tabular import _scenario_tables
 from xar_pipeline.errors import LinkError, XarError
 from xar_pipeline.studies.gridworld.run import VOCABULARY
 
-from tests.cli import xar
-
-
-def one_line(raised) -> str:
-    message = str(raised.value)
-    assert "\n" not in message and "Traceback" not in message
-    return message
+from tests.cli import one_line, xar
 
 
 @pytest.fixture

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli import one_line
 from xar_pipeline.errors import RunFolderError
 from xar_pipeline.run.results import (
     RESULTS_LIMIT,
@@ -19,12 +20,6 @@ from xar_pipeline.run.results import (
 )
 
 RESULTS = {"manifest": {"env": {"id": "keydoor"}}, "scenarios": []}
-
-
-def one_line(raised) -> str:
-    message = str(raised.value)
-    assert "\n" not in message and "Traceback" not in message
-    return message
 
 
 @pytest.fixture

@@ -23,14 +23,14 @@
 
 from __future__ import annotations
 
-import fcntl
 import os
 from contextlib import contextmanager
 from pathlib import Path, PurePosixPath
 from typing import Any, Iterator
 
-from xar_pipeline._files import (confined_to, note_written, open_owned, read_bounded,
-                                 read_json, recording_writes, temp_target, write_json)
+from xar_pipeline._files import (confined_to, folder_lock, note_written, open_owned,
+                                 read_bounded, read_json, recording_writes, temp_target,
+                                 write_json)
 from xar_pipeline._version import __version__
 from xar_pipeline.errors import RunFolderError, shown
 from xar_pipeline.run.results import RESULTS_FILE
@@ -52,7 +52,11 @@ def run_folder(out_dir: str | Path, manifest: Any, force: bool = False) -> Itera
     earlier runs this one did not write are removed. Raises :class:`RunFolderError` for a
     folder that is not xar's (unless ``force``)."""
     out = _created(Path(out_dir))
-    with _locked(out), confined_to(out):
+    # a second run into one folder would replace the first one's results and leave its
+    # files listed nowhere
+    busy = RunFolderError(f"{out}: another xar run is writing into this folder; wait for it "
+                          "to finish, or give --out another folder")
+    with folder_lock(out, busy), confined_to(out):
         _claim(out, manifest, force)
         owned = _owned_files(out)
         remove_temp_files(out, owned)
@@ -94,23 +98,6 @@ def _created(out: Path) -> Path:
         raise RunFolderError(f"{out}: cannot create the run folder ({exc.strerror}); give "
                              "--out a folder you can write to") from None
     return out
-
-
-@contextmanager
-def _locked(out: Path) -> Iterator[None]:
-    """``out`` for this process alone: a second run into one folder would replace the first
-    one's results and leave its files listed nowhere. The lock is on the folder itself, so it
-    leaves no file behind and goes with the process, however it ends."""
-    folder = os.open(out, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
-    try:
-        try:
-            fcntl.flock(folder, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise RunFolderError(f"{out}: another xar run is writing into this folder; wait "
-                                 "for it to finish, or give --out another folder") from None
-        yield
-    finally:
-        os.close(folder)  # and the lock with it
 
 
 def _claim(out: Path, manifest: Any, force: bool) -> None:

@@ -18,17 +18,16 @@ run`` resumes a folder (a finished training is reused).
 
 from __future__ import annotations
 
-import fcntl
 import os
 import re
 import time
 import traceback
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
-from xar_pipeline._files import read_json, write_json
+from xar_pipeline._files import folder_lock, read_json, write_json
 from xar_pipeline.errors import XarError, shown
 from xar_pipeline.sweep.aggregate import SWEEP_JSON, aggregate
 from xar_pipeline.sweep.plan import MAX_JOBS, Job, Setting, SweepError, plan_sweep
@@ -136,23 +135,18 @@ def _task(job: Job, out: Path) -> dict[str, Any]:
 @contextmanager
 def _sweep_folder(out: Path, create: bool = True) -> Iterator[None]:
     """The sweep folder ``out`` (created), for this process alone: two sweeps into one folder
-    would run its runs twice over. The lock is on the folder itself, so it leaves no file."""
-    try:
-        if create:
-            out.mkdir(parents=True, exist_ok=True)
-        folder = os.open(out, os.O_RDONLY)
-    except OSError as exc:
-        raise SweepError(f"--out {out}: cannot be used as the sweep's folder ({exc.strerror}); "
-                         "allowed: a folder you can write to") from None
-    try:
+    would run its runs twice over (:func:`~xar_pipeline._files.folder_lock`)."""
+    busy = SweepError(f"{out}: another sweep is running into this folder; wait for it, or "
+                      "sweep into another --out")
+    with ExitStack() as stack:
         try:
-            fcntl.flock(folder, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise SweepError(f"{out}: another sweep is running into this folder; wait for it, "
-                             "or sweep into another --out") from None
+            if create:
+                out.mkdir(parents=True, exist_ok=True)
+            stack.enter_context(folder_lock(out, busy))
+        except OSError as exc:
+            raise SweepError(f"--out {out}: cannot be used as the sweep's folder "
+                             f"({exc.strerror}); allowed: a folder you can write to") from None
         yield
-    finally:
-        os.close(folder)  # and the lock with it
 
 
 def _read_plan(out: Path) -> list[Job] | None:
