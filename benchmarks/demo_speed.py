@@ -38,6 +38,10 @@ def main(argv: list[str]) -> None:
         print(f"PPO: {steps:,} steps in {seconds:.1f} s ({steps / seconds:,.0f} steps/s with "
               f"its checks); held-out success {policy['success_rate']:.1%} sampling, "
               f"{policy['greedy']['success_rate']:.1%} greedy")
+        print("checks (steps: sampling on training rooms [held-out sampling/greedy]): " + ", ".join(
+            f"{c['timesteps'] // 1000}k: {c['success_rate']:.2f}" + (
+                " [" + "/".join(f"{v:.2f}" for v in c["held_out"].values()) + "]"
+                if "held_out" in c else "") for c in policy["checks"]))
 
 
 if __name__ == "__main__":

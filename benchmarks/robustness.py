@@ -63,7 +63,7 @@ from xar_pipeline.importance import ImportanceConfig, explain_plan
 from xar_pipeline.run import load_manifest
 from xar_pipeline.run.registry import world_of
 from xar_pipeline.run.seeds import Seeds
-from xar_pipeline.run.training import TRAINING_MARKER, trained_agent
+from xar_pipeline.run.training import TRAINING_MARKER, run_layouts, trained_agent
 from xar_pipeline.studies.keydoor.run import SEEDS
 from xar_pipeline.sweep.tasks import add_ray_options, map_seeds
 from xar_pipeline.user_model import (
@@ -97,14 +97,16 @@ def seed_manifest(seed: int):
     return dataclasses.replace(load_manifest(MANIFEST), seed=seed)
 
 
-def layout_split(world, manifest) -> tuple[list[KeyDoorLayout], list[KeyDoorLayout]]:
-    """The seed's own training and held-out layouts, as ``xar run`` splits them (the scenario
-    rooms always trained on)."""
-    return world.split(manifest.seed)
+def layout_split(world, manifest) -> tuple[list[KeyDoorLayout], ...]:
+    """The seed's own training and check layouts, as ``xar run`` splits them (the scenario
+    rooms always trained on), and all its held-out ones (never trained on), in the world's
+    order: the rooms are drawn from these, as before training checked itself on half."""
+    train, check, _ = run_layouts(world, manifest, Seeds(manifest.seed, SEEDS))
+    return train, check, world.split(manifest.seed)[1]
 
 
 def training_summary(folder: Path) -> dict:
-    """Timesteps trained and the last check's greedy success on the training layouts."""
+    """Timesteps trained and the last check's sampling success on the training layouts."""
     marker = json.loads((folder / TRAINING_MARKER).read_text())
     checks = marker.get("checks") or [{"success_rate": float("nan")}]
     return {"timesteps": marker.get("timesteps"), "success": checks[-1]["success_rate"]}
@@ -374,12 +376,13 @@ def run_seed(seed: int, args, excluded: set[str], config: ImportanceConfig, log)
     started = time.perf_counter()
     manifest = seed_manifest(seed)
     world = world_of(manifest)
-    train_layouts, held_out = layout_split(world, manifest)
+    train_layouts, check_layouts, held_out = layout_split(world, manifest)
     folder = args.cache / f"seed-{seed}"
     folder.mkdir(parents=True, exist_ok=True)
     if not (folder / TRAINING_MARKER).is_file():
         log(f"seed {seed}: training into {folder} (a few minutes)")
-    agent, _, _ = trained_agent(world, manifest, train_layouts, folder, Seeds(seed, SEEDS), log)
+    agent, _, _ = trained_agent(world, manifest, train_layouts, check_layouts, folder,
+                                Seeds(seed, SEEDS), log)
     rooms = draw_rooms(held_out, excluded, args.rooms, seed)
     result = SeedResult(seed, len(held_out), len(rooms), training_summary(folder))
     result.seconds["training (or loading)"] = time.perf_counter() - started

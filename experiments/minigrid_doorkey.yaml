@@ -1,5 +1,6 @@
 # MiniGrid's own DoorKey, unmodified: PPO on the agent's egocentric 7 x 7 view (MiniGrid's
-# ImgObsWrapper), trained on env seeds 0..999 and evaluated on the 200 seeds after them.
+# ImgObsWrapper), trained on env seeds 0..999; of the 200 seeds after them, half check when
+# training stops and half evaluate it.
 name: minigrid-doorkey
 seed: 0
 env:

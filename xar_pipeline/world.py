@@ -141,6 +141,11 @@ class World(Protocol):
         """The observation and action spaces a policy of this world has."""
         ...
 
+    def curriculum(self) -> list[tuple[str, World]]:
+        """Easier worlds PPO learns first, in order, each by name, with this world's spaces
+        (MiniGrid's smaller rooms of the same task); none for most worlds."""
+        ...
+
     # -- dynamics, for the world models --------------------------------------------------------
     def dynamics(self, room: Room) -> Any:
         """The layout's deterministic dynamics, for breadth-first enumeration and Monte Carlo

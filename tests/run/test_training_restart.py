@@ -23,28 +23,29 @@ def tiny(tmp_path):
     manifest = dataclasses.replace(manifest, training=dataclasses.replace(
         manifest.training, total_timesteps=training.STALL_CHECKS * 1024, check_every=1024))
     world = world_of(manifest)
-    return manifest, world, world.split(manifest.seed)[0]
+    train, held_out = world.split(manifest.seed)
+    return manifest, world, train, held_out
 
 
 def test_a_training_that_never_stalls_is_one_attempt(tiny, monkeypatch):
-    manifest, world, layouts = tiny
+    manifest, world, layouts, check = tiny
     monkeypatch.setattr(training, "STALL_BELOW", 0.0)  # no success rate is below 0
-    _, _, log = training.train(world, manifest, layouts, SEED, CHECK_SEED)
+    _, _, log = training.train(world, manifest, layouts, check, SEED, CHECK_SEED)
     assert log["attempts"] == [{"seed": SEED, "timesteps": log["timesteps"], "stalled": False}]
     assert [c["timesteps"] for c in log["checks"]] == [
         1024 * (i + 1) for i in range(training.STALL_CHECKS)]
-    assert all("sampling_success_rate" in c for c in log["checks"])
+    assert all(0 <= c["success_rate"] <= 1 for c in log["checks"])
 
 
 def test_a_stalled_training_starts_again_from_derived_seeds(tiny, monkeypatch):
-    manifest, world, layouts = tiny
+    manifest, world, layouts, check = tiny
     monkeypatch.setattr(training, "STALL_BELOW", 1.01)  # every check counts as a stall
-    agent, experience, log = training.train(world, manifest, layouts, SEED, CHECK_SEED)
+    agent, experience, log = training.train(world, manifest, layouts, check, SEED, CHECK_SEED)
     seeds = [a["seed"] for a in log["attempts"]]
     assert seeds == [SEED, *(derive(SEED, i) for i in range(1, training.MAX_ATTEMPTS))]
     assert all(a["stalled"] for a in log["attempts"])
     # the experience is the last attempt's alone: as many transitions as its steps
     assert sum(sum(counts.values()) for counts in experience.values()) \
         == log["attempts"][-1]["timesteps"]
-    again = training.train(world, manifest, layouts, SEED, CHECK_SEED)[2]
+    again = training.train(world, manifest, layouts, check, SEED, CHECK_SEED)[2]
     assert again["attempts"] == log["attempts"] and again["checks"] == log["checks"]

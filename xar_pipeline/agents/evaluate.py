@@ -9,6 +9,11 @@ import numpy as np
 
 from xar_pipeline.types import EvaluationResult, Policy, State, Transition
 
+#: the held-out success (sampling, as the agent acts) of an agent that learned its task: below
+#: it, every explanation of a run is marked as that of an agent that did not (README), and
+#: training does not stop (run/training.py)
+LEARNED_AT = 0.95
+
 
 class Rollouts(Protocol):
     """Episodes of one env side by side, stepped together so that the policy is called once

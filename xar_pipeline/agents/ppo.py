@@ -36,11 +36,18 @@ class PPOAgent(ActorCriticAgent):
         return cls(model)
 
     def learn(self, timesteps: int, on_step: Callable[[int], bool] | None = None) -> None:
-        """Train for up to ``timesteps`` steps in one SB3 ``learn`` call (so that schedules
-        span the whole budget). ``on_step(total_steps_so_far)`` is called after every vector
-        step; it returns False to stop training early."""
+        """Train until ``timesteps`` steps in all (those trained before included, so that a
+        schedule spans the whole budget, whatever env each part was in).
+        ``on_step(total_steps_so_far)`` is called after every vector step; it returns False
+        to stop training early."""
         callback = _StepCallback(on_step) if on_step else None
-        self.model.learn(timesteps, callback=callback)
+        if self.timesteps < timesteps:
+            self.model.learn(timesteps - self.timesteps, callback=callback,
+                             reset_num_timesteps=False)
+
+    def use_env(self, env: VecEnv) -> None:
+        """Go on training in ``env`` (a curriculum's next stage: the same spaces and copies)."""
+        self.model.set_env(env)
 
     @property
     def timesteps(self) -> int:

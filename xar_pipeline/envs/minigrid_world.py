@@ -187,10 +187,7 @@ def capture(env: gym.Env) -> State:
     """The state ``env`` is in now (see the module docstring for the layout)."""
     base = _minigrid(env)
     inventory = _inventory(env)
-    grid = base.grid
-    ids = {id(obj) for obj in inventory.movables}
-    where = {id(obj): (i % grid.width, i // grid.width)
-             for i, obj in enumerate(grid.grid) if obj is not None and id(obj) in ids}
+    where = _cells_of(base, inventory.movables)
     places: list[Cell] = []
     for obj, box in zip(inventory.movables, inventory.containers):
         if obj is base.carrying:
@@ -207,6 +204,27 @@ def capture(env: gym.Env) -> State:
     return (int(x), int(y), int(base.agent_dir), *carry,
             *(int(door.encode()[2]) for door in inventory.doors),
             *(int(v) for place in places for v in place))
+
+
+def _cells_of(base: MiniGridEnv, objects: Sequence[WorldObj]) -> dict[int, Cell]:
+    """The cell of each of ``objects`` that lies on the grid, by ``id``. Each object's own
+    ``cur_pos`` is tried first (MiniGrid keeps it on placing and dropping); where it does not
+    name the object's cell (an object a box let out, one in a box, one gone) the whole grid
+    is scanned."""
+    grid, where = base.grid, {}
+    for obj in objects:
+        if obj is base.carrying:
+            continue
+        pos = obj.cur_pos
+        if pos is not None and len(pos) == 2:
+            x, y = int(pos[0]), int(pos[1])
+            if 0 <= x < grid.width and 0 <= y < grid.height and grid.get(x, y) is obj:
+                where[id(obj)] = (x, y)
+                continue
+        ids = {id(o) for o in objects}  # not where it says: look everywhere
+        return {id(o): (i % grid.width, i // grid.width)
+                for i, o in enumerate(grid.grid) if o is not None and id(o) in ids}
+    return where
 
 
 def _split(inventory: _Inventory, state: State) -> tuple[Sequence[int], Sequence[int], list[Cell]]:
@@ -235,10 +253,8 @@ def restore(env: gym.Env, state: State, *, step_count: int = 0) -> None:
     inventory = _inventory(env)
     (x, y, direction, *carry), doors, places = _split(inventory, state)
     grid = base.grid
-    ids = {id(obj) for obj in inventory.movables}
-    for i, obj in enumerate(grid.grid):  # lift every movable object off the grid first
-        if obj is not None and id(obj) in ids:
-            grid.grid[i] = None
+    for cx, cy in _cells_of(base, inventory.movables).values():
+        grid.grid[cy * grid.width + cx] = None  # lift every movable object off the grid first
     for door, door_state in zip(inventory.doors, doors):
         if door_state not in DOOR_STATE_NAMES:
             raise ValueError(f"state {state}: door state {door_state} is not one of "

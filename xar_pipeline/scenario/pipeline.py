@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
-from xar_pipeline.agents.evaluate import evaluate_policy, plan
+from xar_pipeline.agents.evaluate import LEARNED_AT, evaluate_policy, plan
 from xar_pipeline.agents.explore import explore
 from xar_pipeline.importance import explain_plan
 from xar_pipeline.present import ModelView, explain_scenario
@@ -38,11 +38,6 @@ from xar_pipeline.world_model import ExperienceRecorder, build_world_model, save
 
 if TYPE_CHECKING:
     from xar_pipeline.world import Layout, UserMaps, World
-
-
-#: the held-out success (sampling, as the agent acts) of an agent that learned its task: below
-#: it, every explanation of the run is marked as that of an agent that did not (README)
-LEARNED_AT = 0.95
 
 
 def policy_success(world: World, agent, layouts: Sequence, episodes: int, seed: int) -> dict:

@@ -67,7 +67,7 @@ def test_an_agent_trained_elsewhere_is_explained_without_training(explained, els
     assert not (explained / TRAINING_MARKER).exists()
     assert results["timings"]["train"] < 30  # loaded, not trained
     assert 0 <= results["policy"]["success_rate"] <= 1
-    assert results["policy"]["n_layouts"] == 10
+    assert results["policy"]["n_layouts"] == 10  # all held out: nothing trained, nothing checked
     assert results["policy"]["new_layouts"] is None  # which layouts it saw is not known
 
 
@@ -151,6 +151,8 @@ def test_a_tiny_training_of_its_own_is_reused_by_a_rerun(tmp_path):
     # Empty-Random-5x5 has 8 start cells x 4 directions; seeds 0-49 make 24 of them, and 4
     # of the 10 held-out seeds another
     assert new["n_layouts"] > 0 and 0 <= new["success_rate"] <= 1
+    # Empty-Random-5x5 has one grid, so no held-out seed makes a new one
+    assert new["new_grids"] == {"n_layouts": 0}
     again = xar("run", manifest, "--out", tmp_path / "run")
     assert again.returncode == 0 and "reusing the finished training" in again.stderr
 

@@ -1,10 +1,12 @@
 """The key/door study of seed 001 (``env.id: keydoor``): the stages in order, top to bottom.
 
-1. split the room's layouts into training and held-out ones;
-2. train PPO on the training layouts, recording every transition it experiences
-   (skipped when the run folder already holds a finished training of the same settings);
-3. evaluate the policy on the held-out layouts (sampling its actions, as the agent acts,
-   and greedily);
+1. split the room's layouts into training and held-out ones, and the held-out ones in two:
+   half check training, half evaluate it;
+2. train PPO on the training layouts, recording every transition it experiences, until it is
+   good on them and on the check layouts (skipped when the run folder already holds a
+   finished training of the same settings);
+3. evaluate the policy on the other held-out layouts (sampling its actions, as the agent
+   acts, and greedily);
 4. the scenario pipeline (:mod:`xar_pipeline.scenario`) for every scenario: world models,
    the user's map, the plan's scenes with their concepts and importance, the six conditions;
 5. with an ``evaluation`` section, simulated observers answer the paper's question 1 for
@@ -24,7 +26,7 @@ from xar_pipeline.run import RunResult
 from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
-from xar_pipeline.run.training import policy_record, trained_agent
+from xar_pipeline.run.training import policy_record, run_layouts, trained_agent
 from xar_pipeline.scenario import explain_scenarios, not_learned, policy_success
 from xar_pipeline.scenario.observe import observe
 from xar_pipeline.scenario.report import write_scenario_report
@@ -33,17 +35,18 @@ from xar_pipeline.studies.keydoor.world import KeyDoorWorld
 
 #: the study's seeds, each derived from the manifest's root seed (run/seeds.py), in this order
 SEEDS = ("train", "check", "evaluate", "explore", "importance", "user_model", "present",
-         "observers")
+         "observers", "hold_back")
 
 
 def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
     """The key/door study: every stage of seed 001, into the run folder ``out``."""
     world, seeds, timings = KeyDoorWorld(manifest), Seeds(manifest.seed, SEEDS), Timings()
-    # 1. Layouts: scenario rooms are always trained on; a fixed share of the others is held out.
-    train_layouts, held_out = world.split(manifest.seed)
+    # 1. Layouts: scenario rooms are always trained on; a fixed share of the others is held out,
+    #    half of them to check training by, half to evaluate it on.
+    train_layouts, check_layouts, held_out = run_layouts(world, manifest, seeds)
     # 2. Training, or the finished training already in the run folder.
-    agent, experience, training_log = trained_agent(world, manifest, train_layouts, out,
-                                                    seeds, log)
+    agent, experience, training_log = trained_agent(world, manifest, train_layouts,
+                                                    check_layouts, out, seeds, log)
     timings["train"] = training_log["seconds"]
     # 3. Evaluation on layouts never trained on.
     with timings.stage("evaluate"):
@@ -57,7 +60,9 @@ def run_keydoor(manifest: Manifest, out: Path, log=print) -> RunResult:
     evaluation = observe(world, manifest.evaluation, scenarios, models, seeds, timings)
     # 6. results.json, in the keys of the run-folder contract, and report.html.
     body = {"policy": {**policy, "train_layouts": len(train_layouts),
-                       "held_out_layouts": len(held_out), **policy_record(training_log)},
+                       "check_layouts": len(check_layouts) if manifest.policy is None else None,
+                       "held_out_layouts": len(held_out),
+                       **policy_record(training_log)},
             "world_models": models.entries, "scenarios": [s.to_dict() for s in scenarios],
             **({"evaluation": evaluation.to_dict()} if evaluation is not None else {})}
     results = write_results(out, manifest, timings, body)

@@ -111,6 +111,9 @@ class KeyDoorWorld:
     def spaces(self):
         return self.manifest.spaces()
 
+    def curriculum(self) -> list:
+        return []  # the 7 x 7 room trains as it is
+
     # -- dynamics -----------------------------------------------------------------------------
 
     def dynamics(self, room: KeyDoorLayout) -> KeyDoorDynamics:

@@ -25,6 +25,8 @@ from xar_pipeline.user_model import UserModelConfig
 #: an episode's length (DoorKey-16x16 takes 2,560)
 MAX_KWARG = 64
 MAX_KWARG_STEPS = EPISODE_STEPS["max"]
+#: the most envs a curriculum may have (MiniGrid's DoorKey has four sizes)
+MAX_CURRICULUM = 8
 #: the layout signatures of every train and held-out seed, kept to tell new layouts apart
 MAX_SIGNATURE_BYTES = 2**30
 
@@ -37,8 +39,13 @@ class EnvConfig:
     kwargs: dict[str, bool | int | float | str] = field(default_factory=dict)
     #: env seeds 0 .. train_seeds - 1 are trained on (with the scenarios' seeds) ...
     train_seeds: int = field(default=10_000, metadata={"min": 1, "max": 1_000_000})
-    #: ... and the next held_out_seeds, never trained on, evaluate the policy
+    #: ... and the next held_out_seeds, never trained on: half check training, half evaluate
     held_out_seeds: int = field(default=200, metadata={"min": 1, "max": 100_000})
+    #: MiniGrid env ids PPO learns first, in order, each as registered (env.kwargs are the
+    #: env's alone) until it succeeds in stop_at_success of its training seeds' episodes:
+    #: smaller rooms of the same task (DoorKey-5x5 before DoorKey-16x16); their view and
+    #: actions must be the env's
+    curriculum: tuple[str, ...] = field(default=(), metadata={"max_length": 100})
 
 
 @dataclass(frozen=True)
@@ -129,6 +136,7 @@ def check(manifest: MiniGridManifest, source: str) -> None:
     except ManifestError as exc:
         raise ManifestError(f"{source}: {exc}") from None
     check_training(manifest.training, seen, int(actions.n), source)
+    _check_curriculum(env, seen, actions, manifest.policy, source)
     check_evaluation(manifest.evaluation, len(manifest.scenarios), source)
     for i, scenario in enumerate(manifest.scenarios):
         try:
@@ -177,6 +185,35 @@ def _check_env(env: EnvConfig, source: str) -> None:
         if isinstance(value, str) and len(value) > 100:
             raise ManifestError(f"{source}: env.kwargs.{key}: a string of {len(value)} "
                                 "characters; allowed: at most 100")
+
+
+def _check_curriculum(env: EnvConfig, seen: spaces.Box, actions: spaces.Discrete,
+                      manifest_policy, source: str) -> None:
+    """Each of ``env.curriculum`` a MiniGrid id whose view and actions are the env's: one
+    policy learns them all."""
+    from xar_pipeline.envs.minigrid_world import check_env_name
+
+    if env.curriculum and manifest_policy:
+        raise ManifestError(f"{source}: env.curriculum: a policy trained elsewhere (policy:) is "
+                            "explained, not trained; allowed: no curriculum with a policy")
+    if len(env.curriculum) > MAX_CURRICULUM:
+        raise ManifestError(f"{source}: env.curriculum: got {len(env.curriculum)} envs; "
+                            f"allowed: at most {MAX_CURRICULUM}")
+    for i, name in enumerate(env.curriculum):
+        where = f"{source}: env.curriculum[{i}]"
+        if name.startswith("xar/"):
+            raise ManifestError(f"{where}: got {name!r}, one of xar's own envs; allowed: a "
+                                "MiniGrid env id")
+        try:
+            check_env_name(name)
+        except ManifestError as exc:
+            raise ManifestError(f"{where}: {exc}") from None
+        stage = MiniGridManifest(name=name, env=EnvConfig(name=name)).spaces()
+        if stage != (seen, actions):
+            raise ManifestError(f"{where}: {name} gives the view {stage[0]} and actions "
+                                f"{stage[1]}, {env.name} {seen} and {actions}; allowed: an env "
+                                "whose view and actions are the env's (the same policy "
+                                "learns both)")
 
 
 def _check_signatures(env: EnvConfig, room, source: str) -> None:

@@ -1,12 +1,14 @@
 """The MiniGrid study (``env.id: minigrid``): the key/door study's stages on any registered
 MiniGrid env, seen through the agent's egocentric 7 x 7 view. Top to bottom:
 
-1. the env seeds trained on (0 .. ``train_seeds`` - 1, and the scenarios') and those held out;
-2. train PPO on the training seeds, recording every transition it experiences (skipped when
-   the run folder holds a finished training of the same settings), or load the manifest's
-   ``policy`` trained elsewhere;
-3. evaluate the policy on the held-out seeds (sampling, and greedily), and on those of them
-   whose layout no training seed generates;
+1. the env seeds trained on (0 .. ``train_seeds`` - 1, and the scenarios') and those held out,
+   half of them to check training by, half to evaluate it on;
+2. train PPO on the training seeds (after the ``env.curriculum``'s easier envs, if any),
+   recording every transition it experiences, until it is good on them and on the check
+   seeds (skipped when the run folder holds a finished training of the same settings), or
+   load the manifest's ``policy`` trained elsewhere;
+3. evaluate the policy on the other held-out seeds (sampling, and greedily), on those of
+   them whose layout no training seed generates, and on those whose grid none generates;
 4. the scenario pipeline (:mod:`xar_pipeline.scenario`) for every scenario: world models
    (the ideal one by breadth-first search through MiniGrid's own ``step``), the room with
    one object elsewhere the user holds, the plan's scenes (kernel SHAP over the view's 49
@@ -29,7 +31,12 @@ from xar_pipeline.run import RunResult
 from xar_pipeline.run.results import write_results
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.timer import Timings
-from xar_pipeline.run.training import policy_record, trained_agent
+from xar_pipeline.run.training import (
+    curriculum_stop,
+    policy_record,
+    run_layouts,
+    trained_agent,
+)
 from xar_pipeline.scenario import explain_scenarios, not_learned, policy_success
 from xar_pipeline.scenario.observe import observe
 from xar_pipeline.scenario.report import write_scenario_report
@@ -38,7 +45,7 @@ from xar_pipeline.studies.minigrid.world import MiniGridWorld
 
 #: the study's seeds, each derived from the manifest's root seed (run/seeds.py), in this order
 SEEDS = ("train", "check", "evaluate", "explore", "importance", "present", "user_model",
-         "observers")
+         "observers", "hold_back")
 PANELS_NOTE = ("Panels show the room's walls and lava and, of its objects, only those the "
                "scene is about; tinted cells are where that change is possible in the robot's "
                "learned world model.")
@@ -47,11 +54,11 @@ PANELS_NOTE = ("Panels show the room's walls and lava and, of its objects, only 
 def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
     """The MiniGrid study: every stage, into the run folder ``out``."""
     world, seeds, timings = MiniGridWorld(manifest), Seeds(manifest.seed, SEEDS), Timings()
-    # 1. Env seeds: trained on, and held out.
-    train_layouts, held_out = world.split(manifest.seed)
+    # 1. Env seeds: trained on, and held out (half to check training by, half to evaluate).
+    train_layouts, check_layouts, held_out = run_layouts(world, manifest, seeds)
     # 2. Training, the finished training already in the run folder, or the manifest's policy.
-    agent, experience, training_log = trained_agent(world, manifest, train_layouts, out,
-                                                    seeds, log)
+    agent, experience, training_log = trained_agent(world, manifest, train_layouts,
+                                                    check_layouts, out, seeds, log)
     timings["train"] = training_log["seconds"]
     # 3. Evaluation on env seeds never trained on.
     with timings.stage("evaluate"):
@@ -65,30 +72,29 @@ def run_minigrid(manifest: MiniGridManifest, out: Path, log=print) -> RunResult:
     # 6. results.json and report.html.
     trained_here = manifest.policy is None  # of a policy from elsewhere, not known
     body = {"policy": {**policy, "train_seeds": len(train_layouts) if trained_here else None,
-                       "held_out_seeds": len(held_out), **policy_record(training_log)},
+                       "check_seeds": len(check_layouts) if trained_here else None,
+                       "held_out_seeds": len(held_out),
+                       **policy_record(training_log)},
             "world_models": models.entries, "scenarios": [s.to_dict() for s in scenarios],
             **({"evaluation": evaluation.to_dict()} if evaluation is not None else {})}
     results = write_results(out, manifest, timings, body)
     write_scenario_report(out, manifest.name, overview(manifest.env.name, body["policy"]),
                           timings, scenarios, evaluation, PANELS_NOTE, caveat)
-    new = policy["new_layouts"]
     summary = (f"success rate on {policy['n_layouts']} held-out env seeds: "
                f"{policy['success_rate']:.1%} (mean return {policy['mean_return']:.3f}); "
                f"greedy: {policy['greedy']['success_rate']:.1%}",
-               "layouts never trained on: not known (trained elsewhere)" if new is None else
-               f"on the {new['n_layouts']} of them whose layout was never trained on: "
-               + (f"{new['success_rate']:.1%}, greedy {new['greedy']['success_rate']:.1%}"
-                  if new["n_layouts"] else "none"))
+               *new_layouts_summary(policy["new_layouts"]))
     return RunResult(out, results, summary, tuple(scenarios), caveat)
 
 
 def evaluate(world: MiniGridWorld, agent, train_layouts: list[MiniGridLayout],
              held_out: list[MiniGridLayout], seed: int) -> dict:
     """The policy on env seeds never trained on, sampling (as the agent acts) and greedily;
-    and on those of them whose layout no training seed generates (``new_layouts``): a small
-    env has few layouts (DoorKey-5x5 48), so a held-out seed often repeats a trained one. Of
-    a policy trained elsewhere xar cannot know the layouts it saw: ``new_layouts`` is None.
-    ``new_layouts.new_grids`` counts those whose grid alone is new (not only the start pose)."""
+    on those of them whose layout (grid and start pose) no training seed generates
+    (``new_layouts``): a small env has few layouts (DoorKey-5x5 48), so a held-out seed often
+    repeats a trained one; and on those whose grid alone is new (``new_layouts.new_grids``:
+    a room the agent has never been in, wherever it starts). Of a policy trained elsewhere xar
+    cannot know the layouts it saw: ``new_layouts`` is None."""
     manifest = world.manifest
     episodes = manifest.training.eval_episodes
     record = policy_success(world, agent, held_out, episodes, seed)
@@ -96,23 +102,41 @@ def evaluate(world: MiniGridWorld, agent, train_layouts: list[MiniGridLayout],
         return {**record, "new_layouts": None}
     trained = sorted({l.env_seed for l in train_layouts})
     held_seeds = [l.env_seed for l in held_out]
-    new_seeds = {}
+    new = {}
     for pose in (True, False):
         seen = set(layout_signatures(manifest.env.name, trained, manifest.env.kwargs,
                                      pose).values())
         held = layout_signatures(manifest.env.name, held_seeds, manifest.env.kwargs, pose)
-        new_seeds[pose] = {s for s in held_seeds if held[s] not in seen}
-    new = [layout for layout in held_out if layout.env_seed in new_seeds[True]]
-    record["new_layouts"] = {**(policy_success(world, agent, new, episodes, seed) if new else
-                                {"n_layouts": 0}), "new_grids": len(new_seeds[False])}
-    return record
+        layouts = [l for l in held_out if held[l.env_seed] not in seen]
+        new[pose] = (record if len(layouts) == len(held_out) else  # the same episodes again
+                     policy_success(world, agent, layouts, episodes, seed) if layouts else
+                     {"n_layouts": 0})
+    return {**record, "new_layouts": {**new[True], "new_grids": new[False]}}
+
+
+def new_layouts_summary(new: Mapping | None) -> tuple[str, ...]:
+    """The terminal's lines on held-out seeds whose layout, or grid, was never trained on."""
+    if new is None:
+        return ("layouts never trained on: not known (trained elsewhere)",)
+
+    def rate(record: Mapping) -> str:
+        return (f"{record['success_rate']:.1%}, greedy {record['greedy']['success_rate']:.1%}"
+                if record["n_layouts"] else "none")
+
+    return (f"on the {new['n_layouts']} of them whose layout was never trained on: {rate(new)}",
+            f"on the {new['new_grids']['n_layouts']} whose grid was never trained on: "
+            f"{rate(new['new_grids'])}")
 
 
 def overview(env_name: str, policy: Mapping) -> list[str]:
     """The report's first paragraphs: the env, where the policy came from, how it does."""
+    stages = "; ".join(f"{s['env']} until {s['timesteps']:,} steps"
+                       for s in policy.get("curriculum", []))
+    stopped = None if "source" in policy else curriculum_stop(policy)
     where = ("trained elsewhere, " + policy["source"]["path"] if "source" in policy
              else f"trained here for {policy['timesteps']:,} steps on {policy['train_seeds']:,} "
-                  "env seeds")
+                  "env seeds" + (f", first in a curriculum of {stages}" if stages else "")
+                  + (f"; {stopped}" if stopped else ""))
     return [paragraph(f"{env_name}, seen through the agent's egocentric 7 x 7 view; the "
                       f"policy was {where}."),
             paragraph(success_line(f"On {policy['n_layouts']} held-out env seeds", policy)),
@@ -133,7 +157,9 @@ def new_layouts_line(new: Mapping | None) -> str:
     if not new["n_layouts"]:
         return ("Every held-out env seed generates a layout some training seed also generates "
                 "(a small env has few layouts).")
+    grids = new["new_grids"]
     return success_line(f"On the {new['n_layouts']} of them whose layout (grid and start "
-                        "pose) no training seed generates", new) + (
-        f" {new['new_grids']} of them have a grid no training seed generates; the others "
-        "differ from a trained layout only in where the agent starts.")
+                        "pose) no training seed generates", new) + " " + (
+        success_line(f"On the {grids['n_layouts']} whose grid no training seed generates, "
+                     "rooms the agent was never in", grids) if grids["n_layouts"] else
+        "Every one of them has a grid some training seed generates, with the agent elsewhere.")

@@ -11,6 +11,7 @@ with one object elsewhere (:mod:`xar_pipeline.user_model.minigrid`).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -125,6 +126,15 @@ class MiniGridWorld:
 
     def spaces(self):
         return self.manifest.spaces()
+
+    def curriculum(self) -> list[tuple[str, MiniGridWorld]]:
+        """The manifest's ``env.curriculum``: each env as it is registered (its own kwargs),
+        its seeds 0 .. train_seeds - 1 trained on, no scenario."""
+        env = self.manifest.env
+        return [(name, MiniGridWorld(dataclasses.replace(
+                    self.manifest, env=dataclasses.replace(env, name=name, kwargs={},
+                                                           curriculum=()), scenarios=())))
+                for name in env.curriculum]
 
     # -- dynamics -----------------------------------------------------------------------------
 
