@@ -21,6 +21,7 @@ training:
   n_epochs: 4
   learning_rate: 0.001
   ent_coef: 0.01
+  stop_greedy_at: 0.90      # the README's figures were measured with it
 scenarios:
   - id: seed-0              # the key at B; the user believes it lies at A
     env_seed: 0

@@ -36,7 +36,9 @@ class PPOConfig:
     total_timesteps: int = field(default=800_000, metadata={"min": 1})
     stop_at_success: float = field(default=0.98, metadata={"min": 0.0, "max": 1.0, "doc":
         "stop early once the sampling policy succeeds this often on training layouts ..."})
-    stop_greedy_at: float = field(default=0.90, metadata={"min": 0.0, "max": 1.0, "doc":
+    # 0.95, not the 0.90 it is to guarantee: training stops at the first check that passes,
+    # and the other half of the held-out rooms came out lower (README, When training stops)
+    stop_greedy_at: float = field(default=0.95, metadata={"min": 0.0, "max": 1.0, "doc":
         "... and, on held-out check layouts, greedily this often (and 95 % sampling)"})
     check_every: int = field(default=40_960, metadata={"min": 1})
     check_episodes: int = field(default=200, metadata=EVAL_EPISODES)
