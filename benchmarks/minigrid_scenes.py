@@ -41,7 +41,7 @@ from xar_pipeline.run.registry import world_of
 from xar_pipeline.run.seeds import Seeds
 from xar_pipeline.run.training import run_layouts, trained_agent
 from xar_pipeline.scenario.pipeline import scenario_scenes
-from xar_pipeline.studies.minigrid.run import SEEDS, evaluate
+from xar_pipeline.studies.minigrid.run import SEEDS, evaluate, success_words
 from xar_pipeline.sweep.tasks import add_ray_options, map_seeds
 
 KINDS = ("key", "door", "goal")
@@ -105,10 +105,8 @@ def spread(values: list[float], form: str = ".2f") -> str:
 
 
 def rate(record: dict) -> str:
-    if not record.get("n_layouts"):
-        return "none"
-    return (f"{record['success_rate']:.1%} sampling, {record['greedy']['success_rate']:.1%} "
-            f"greedy ({record['n_layouts']} seeds)")
+    words = success_words(record)
+    return f"{words} ({record['n_layouts']} seeds)" if record["n_layouts"] else words
 
 
 def main() -> None:

@@ -157,15 +157,7 @@ def check(manifest: MiniGridManifest, source: str) -> None:
 def _check_env(env: EnvConfig, source: str) -> None:
     """``env.name`` a MiniGrid id (checked as text: no gymnasium call imports a module for
     it), and ``env.kwargs`` within bounds, before any env is made of them."""
-    from xar_pipeline.envs.minigrid_world import check_env_name
-
-    if env.name.startswith("xar/"):
-        raise ManifestError(f"{source}: env.name: got {env.name!r}, one of xar's own envs; "
-                            "allowed: a MiniGrid env id (the key/door room is env.id: keydoor)")
-    try:
-        check_env_name(env.name)
-    except ManifestError as exc:
-        raise ManifestError(f"{source}: {exc}") from None
+    _check_minigrid_id(env.name, "env.name", source)
     fixed = {"render_mode": "xar renders headless itself", "agent_view_size":
              "the study sees the paper's 7 x 7 view"}
     for key, why in fixed.items():
@@ -187,12 +179,25 @@ def _check_env(env: EnvConfig, source: str) -> None:
                                 "characters; allowed: at most 100")
 
 
+def _check_minigrid_id(name: str, field: str, source: str) -> None:
+    """``name`` (the manifest's ``field``) a MiniGrid id, checked as text: no gymnasium call
+    imports a module for it."""
+    from xar_pipeline.envs.minigrid_world import check_env_name
+
+    if name.startswith("xar/"):
+        raise ManifestError(f"{source}: {field}: got {name!r}, one of xar's own envs; allowed: "
+                            "a MiniGrid env id (the key/door room is env.id: keydoor)")
+    try:
+        check_env_name(name)  # its message names env.name
+    except ManifestError as exc:
+        within = "" if field == "env.name" else f"{field}: "
+        raise ManifestError(f"{source}: {within}{exc}") from None
+
+
 def _check_curriculum(env: EnvConfig, seen: spaces.Box, actions: spaces.Discrete,
                       manifest_policy, source: str) -> None:
     """Each of ``env.curriculum`` a MiniGrid id whose view and actions are the env's: one
     policy learns them all."""
-    from xar_pipeline.envs.minigrid_world import check_env_name
-
     if env.curriculum and manifest_policy:
         raise ManifestError(f"{source}: env.curriculum: a policy trained elsewhere (policy:) is "
                             "explained, not trained; allowed: no curriculum with a policy")
@@ -201,13 +206,7 @@ def _check_curriculum(env: EnvConfig, seen: spaces.Box, actions: spaces.Discrete
                             f"allowed: at most {MAX_CURRICULUM}")
     for i, name in enumerate(env.curriculum):
         where = f"{source}: env.curriculum[{i}]"
-        if name.startswith("xar/"):
-            raise ManifestError(f"{where}: got {name!r}, one of xar's own envs; allowed: a "
-                                "MiniGrid env id")
-        try:
-            check_env_name(name)
-        except ManifestError as exc:
-            raise ManifestError(f"{where}: {exc}") from None
+        _check_minigrid_id(name, f"env.curriculum[{i}]", source)
         stage = MiniGridManifest(name=name, env=EnvConfig(name=name)).spaces()
         if stage != (seen, actions):
             raise ManifestError(f"{where}: {name} gives the view {stage[0]} and actions "

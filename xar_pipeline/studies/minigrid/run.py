@@ -118,14 +118,17 @@ def new_layouts_summary(new: Mapping | None) -> tuple[str, ...]:
     """The terminal's lines on held-out seeds whose layout, or grid, was never trained on."""
     if new is None:
         return ("layouts never trained on: not known (trained elsewhere)",)
-
-    def rate(record: Mapping) -> str:
-        return (f"{record['success_rate']:.1%}, greedy {record['greedy']['success_rate']:.1%}"
-                if record["n_layouts"] else "none")
-
-    return (f"on the {new['n_layouts']} of them whose layout was never trained on: {rate(new)}",
+    return (f"on the {new['n_layouts']} of them whose layout was never trained on: "
+            f"{success_words(new)}",
             f"on the {new['new_grids']['n_layouts']} whose grid was never trained on: "
-            f"{rate(new['new_grids'])}")
+            f"{success_words(new['new_grids'])}")
+
+
+def success_words(record: Mapping) -> str:
+    """A success record (:func:`~xar_pipeline.scenario.policy_success`) in a few words:
+    ``"100.0%, greedy 94.7%"``, or ``"none"`` for one of no layouts."""
+    return (f"{record['success_rate']:.1%}, greedy {record['greedy']['success_rate']:.1%}"
+            if record["n_layouts"] else "none")
 
 
 def overview(env_name: str, policy: Mapping) -> list[str]:
